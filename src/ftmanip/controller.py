@@ -1,0 +1,296 @@
+"""The nonlinear sliding-mode controller with its observers, eqs (7), (9), (11), (12), (16).
+
+Discrete time, exactly what the controller FMU does once per communication step:
+
+* :meth:`FiniteTimeController.output` at t_k, from the measured x(t_k) and the reference at
+  t_k, returns the command u_k = sat(tau_k) (direct feedthrough from x to u, no delay);
+* :meth:`FiniteTimeController.advance` then moves every observer and integrator state from t_k
+  to t_k + h with u_k held (explicit Euler at the actual step h).
+
+Readings and corrections (see docs/paper-reproduction.md):
+
+* s: (11) needs e_v', which is not measured.  The derivation (21)->(22) gives s = phi + tau_s + w;
+  phi is replaced by its estimate Phi (the filtered or the raw phi_hat), so s = w + Phi + tau_s.
+* tau_s: the printed "tau_s = ..." is read as tau_s' = ... (it contains phi_hat').  Integrated
+  exactly as tau_s = q - Phi with q' = -eps s - varsigma sig^c(s) - kappa_s sgn(s).
+* E4: per-joint switching bounds (``per_joint_bounds``) and the filtered phi_hat in tau_s
+  (``filtered_tau_s``).  E5: ``delta_u_feedback`` keeps the printed -Delta_u (previous sample).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+from .dynamics import ManipulatorModel, ManipulatorParams
+from .observers import DisturbanceObserver, PaperVelocityObserver, SuperTwistingObserver, sgn
+from .validation import choice, finite, nonnegative, open_unit, positive, vector3
+
+_copysign = math.copysign
+_sqrt = math.sqrt
+
+VELOCITY_OBSERVERS = ("super-twisting", "paper")
+
+
+@dataclass(frozen=True)
+class ControllerParams:
+    """Parameters; defaults are the paper's Section V values where it gives them.
+
+    Not given by the paper, chosen here: beta0 >= ||tau_d|| and beta1 >= ||tau_d'|| along the
+    scenario (5 and 5), the start-up hold of (16) (``t_switch`` = the paper's Tc = 4.2 s,
+    ``hold_kp``, ``hold_kd``), the super-twisting bounds ``sto_L`` and the low-pass time constant
+    ``filter_time`` of the phi_hat estimate.
+    """
+
+    # internal model (the plant's, eq (4))
+    m1: float = 1.0
+    m2: float = 1.0
+    m3: float = 1.0
+    l2: float = 0.2
+    l3: float = 0.2
+    g: float = 9.81
+    # sliding surface and control law (11)-(12)
+    varpi_x: float = 0.5
+    epsilon: float = 5.0
+    varsigma: float = 2.0
+    # disturbance observer (9)
+    c: float = 0.2
+    gamma: float = 15.0
+    k: float = 10.0
+    beta0: float = 5.0
+    beta1: float = 5.0
+    # velocity observer (14) / super-twisting
+    velocity_observer: str = "paper"
+    sigma0: float = 1.5
+    sigma2: float = 1.5
+    sigma3: float = 1.5
+    xi: float = 0.8
+    kappa: float = 25.0
+    sto_L: tuple = (10.0, 500.0, 1000.0)
+    # E4, E5 switches (paper: as printed)
+    per_joint_bounds: bool = False
+    filtered_tau_s: bool = False
+    delta_u_feedback: bool = True
+    filter_time: float = 0.01
+    # start-up switch (16)
+    t_switch: float = 4.2
+    hold_kp: tuple = (300.0, 20.0, 20.0)
+    hold_kd: tuple = (60.0, 2.0, 1.0)
+    # saturation (7)/(17)
+    u_upper: tuple = (80.0, 80.0, 80.0)
+    u_lower: tuple = (60.0, 60.0, 60.0)
+    # initial observer states (Section V: x_hat(0) = 0, v_hat(0) = [5, -6, -3]); z(0) = e_v(0) + w(0)
+    x_hat0: tuple = (0.0, 0.0, 0.0)
+    v_hat0: tuple = (5.0, -6.0, -3.0)
+    omega0: tuple = (0.0, 0.0, 0.0)
+
+    def __post_init__(self):
+        ManipulatorParams(self.m1, self.m2, self.m3, self.l2, self.l3, self.g)
+        for name in ("varpi_x", "c", "xi"):
+            open_unit(name, getattr(self, name))
+        for name in ("epsilon", "varsigma", "gamma", "k", "beta0", "beta1", "sigma0", "sigma2",
+                     "sigma3", "kappa", "filter_time"):
+            positive(name, getattr(self, name))
+        nonnegative("t_switch", self.t_switch)
+        choice("velocity_observer", self.velocity_observer, VELOCITY_OBSERVERS)
+        for name, check in (("sto_L", positive), ("hold_kp", nonnegative), ("hold_kd", nonnegative),
+                            ("u_upper", nonnegative), ("u_lower", nonnegative), ("x_hat0", finite),
+                            ("v_hat0", finite), ("omega0", finite)):
+            object.__setattr__(self, name, vector3(name, getattr(self, name), check))
+
+    @property
+    def manipulator(self) -> ManipulatorParams:
+        return ManipulatorParams(self.m1, self.m2, self.m3, self.l2, self.l3, self.g)
+
+    def replace(self, **changes) -> "ControllerParams":
+        values = {f.name: getattr(self, f.name) for f in fields(self)}
+        values.update(changes)
+        return ControllerParams(**values)
+
+
+def saturate(tau, u_upper, u_lower):
+    """Actuator saturation, eqs (7)/(17): u = min(max(tau, -u_lower), u_upper) per joint."""
+    return [min(max(tau[j], -u_lower[j]), u_upper[j]) for j in range(3)]
+
+
+class FiniteTimeController:
+    """Controller-with-observers.  Outputs after :meth:`output`: ``u``, ``tau``, ``x_hat``,
+    ``v_hat``, ``taud_hat``, ``s``, ``omega`` (lists of 3)."""
+
+    def __init__(self, params: ControllerParams | None = None):
+        self.params = p = params or ControllerParams()
+        self.model = ManipulatorModel(p.manipulator)
+        self._wx = p.varpi_x
+        self._wv = p.varpi_x / (2.0 - p.varpi_x)  # varpi_v = varpi_x / (2 - varpi_x), (11)
+        self.reset()
+
+    # --- state ----------------------------------------------------------------------------
+    def reset(self):
+        p = self.params
+        if p.velocity_observer == "paper":
+            self.vobs = PaperVelocityObserver(p.sigma0, p.sigma2, p.sigma3, p.xi, p.kappa, p.beta0,
+                                              p.x_hat0, p.v_hat0)
+        else:
+            self.vobs = SuperTwistingObserver(p.sto_L, p.x_hat0, p.v_hat0)
+        self.dobs = DisturbanceObserver(p.k, p.gamma, p.c)
+        self.q = [0.0, 0.0, 0.0]        # tau_s = q - Phi
+        self.taud_f = [0.0, 0.0, 0.0]   # filtered tau_d_hat (the usable estimate)
+        self.taud_r = [0.0, 0.0, 0.0]   # its rate (state of the type-2 filter)
+        self.delta_u = [0.0, 0.0, 0.0]  # previous sample's u - tau (E5, as printed)
+        self.x_hold = None              # position held by c_tau of (16)
+        self.started = False
+        self._cache = None
+        self.u = [0.0] * 3
+        self.tau = [0.0] * 3
+        self.taud_hat = [0.0] * 3
+        self.s = [0.0] * 3
+        self.omega = list(p.omega0)
+
+    STATE_KEYS = ("x_hat", "v_hat", "z", "q", "taud_f", "taud_r", "delta_u", "x_hold", "started")
+
+    def get_state(self) -> dict:
+        """Every evolving state, JSON-serialisable (floats round-trip exactly through repr)."""
+        return {"x_hat": list(self.vobs.x_hat), "v_hat": list(self.vobs.v_hat), "z": list(self.dobs.z),
+                "q": list(self.q), "taud_f": list(self.taud_f), "taud_r": list(self.taud_r), "delta_u": list(self.delta_u),
+                "x_hold": None if self.x_hold is None else list(self.x_hold), "started": self.started}
+
+    def set_state(self, state: dict):
+        self.vobs.x_hat = list(state["x_hat"])
+        self.vobs.v_hat = list(state["v_hat"])
+        self.dobs.z = list(state["z"])
+        self.q = list(state["q"])
+        self.taud_f = list(state["taud_f"])
+        self.taud_r = list(state["taud_r"])
+        self.delta_u = list(state["delta_u"])
+        self.x_hold = None if state["x_hold"] is None else list(state["x_hold"])
+        self.started = bool(state["started"])
+        self._cache = None
+
+    @property
+    def x_hat(self):
+        return self.vobs.x_hat
+
+    @property
+    def v_hat(self):
+        return self.vobs.v_hat
+
+    # --- the sample ---------------------------------------------------------------------------
+    def output(self, t, x, xd, vd, ad):
+        """u_k = sat(tau_k) at t_k from x(t_k) and the reference at t_k; (11), (12), (16), (7)."""
+        P = self.params
+        model = self.model
+        vh = self.vobs.v_hat
+        if not self.started:
+            # z(0) = e_v(0) + w(0) makes w(0) the parameter omega0
+            self.dobs.z = [vh[j] - vd[j] + P.omega0[j] for j in range(3)]
+            self.x_hold = list(x)
+            self.started = True
+
+        p = model.inverse_mass(x[2])
+        p11, p22, p23, p33 = p
+        f = model.f(x, vh)                                         # Remark 1: f(x, v_hat)
+        ev = [vh[0] - vd[0], vh[1] - vd[1], vh[2] - vd[2]]
+        ex = [x[0] - xd[0], x[1] - xd[1], x[2] - xd[2]]
+        beta, kappa_s = self._bounds(x[2], p, vh[2])
+        w, phi_hat = self.dobs.estimate(ev, f, beta)              # (9)
+        c3 = math.cos(x[2])
+        m22 = model.k22 + model.a * c3
+        m23 = model.k23 + 0.5 * model.a * c3
+        m33 = model.m33
+        if P.filtered_tau_s:                                      # Phi = -p taud_hat_f (E4)
+            td = self.taud_f
+            Phi = [-p11 * td[0], -(p22 * td[1] + p23 * td[2]), -(p23 * td[1] + p33 * td[2])]
+        else:
+            Phi = phi_hat
+        q = self.q
+        tau_s = [q[0] - Phi[0], q[1] - Phi[1], q[2] - Phi[2]]
+        s = [w[0] + q[0], w[1] + q[1], w[2] + q[2]]               # s = w + Phi + tau_s, (22)
+
+        if t < P.t_switch:                                        # (16): tau' = c_tau
+            G = model.weight
+            xh0 = self.x_hold
+            kp, kd = P.hold_kp, P.hold_kd
+            tau = [(G if j == 0 else 0.0) + kp[j] * (xh0[j] - x[j]) - kd[j] * vh[j] for j in range(3)]
+        else:                                                     # (12)
+            wx, wv = self._wx, self._wv
+            r = [0.0, 0.0, 0.0]
+            for j in range(3):
+                e = ev[j]
+                psi = _copysign(abs(e) ** (2.0 - wx), e) / (2.0 - wx) + ex[j]
+                r[j] = (-f[j] - _copysign(abs(e) ** wx, e) - _copysign(abs(psi) ** wv, psi)
+                        + ad[j] + tau_s[j])
+            tau = [model.m11 * r[0], m22 * r[1] + m23 * r[2], m23 * r[1] + m33 * r[2]]
+            if P.delta_u_feedback:
+                du = self.delta_u
+                tau = [tau[0] - du[0], tau[1] - du[1], tau[2] - du[2]]
+        u = saturate(tau, P.u_upper, P.u_lower)                   # (7)
+        pu = [p11 * u[0], p22 * u[1] + p23 * u[2], p23 * u[1] + p33 * u[2]]
+
+        self.u, self.tau, self.s, self.omega = u, tau, s, w
+        self.taud_hat = list(self.taud_f)
+        # tau_d_hat = -p^-1 phi_hat (9), unfiltered, for the filter update
+        td_raw = [-model.m11 * phi_hat[0], -(m22 * phi_hat[1] + m23 * phi_hat[2]),
+                  -(m23 * phi_hat[1] + m33 * phi_hat[2])]
+        self._cache = (x, ad, f, pu, phi_hat, td_raw, s, kappa_s)
+        return u
+
+    def advance(self, h):
+        """Move every state from t_k to t_k + h with u_k held (explicit Euler)."""
+        x, ad, f, pu, phi_hat, td_raw, s, kappa_s = self._cache
+        P = self.params
+        self.dobs.update(h, phi_hat, f, pu, ad)
+        self.vobs.update(h, x, f, pu, self.model)
+        eps, vs, c = P.epsilon, P.varsigma, P.c
+        q = self.q
+        for j in range(3):
+            sj = s[j]
+            q[j] += h * (-eps * sj - vs * _copysign(abs(sj) ** c, sj) - kappa_s[j] * sgn(sj))
+        # type-2 tracking filter of tau_d_hat: y' = r + 2 wf e, r' = wf^2 e, e = raw - y
+        # (critically damped, no steady lag on ramps: a first-order filter's lag is not rejected)
+        wf = 1.0 / P.filter_time
+        k1 = 2.0 * wf * h
+        k2 = wf * wf * h
+        tf, rf = self.taud_f, self.taud_r
+        for j in range(3):
+            e = td_raw[j] - tf[j]
+            tf[j] += h * rf[j] + k1 * e
+            rf[j] += k2 * e
+        u, tau = self.u, self.tau
+        self.delta_u = [u[0] - tau[0], u[1] - tau[1], u[2] - tau[2]]
+        self._cache = None
+
+    def _bounds(self, x3, p, v3):
+        """(beta_j, kappa_s,j): the switching gains of (9) and (12).
+
+        As printed, every joint gets beta = beta0 lambda_max(M^-1) and kappa_s = beta + beta2 with
+        beta2 = beta0 ||p'|| + beta1 lambda_max(M^-1).  Per joint (E4), from |phi_j| = |(p tau_d)_j|
+        <= ||p_j|| ||tau_d||: beta_j = beta0 ||p_j||, kappa_s,j = beta_j + beta0 ||p'_j|| +
+        beta1 ||p_j|| (p_j: row j).  p' = -p M' p with M' = dM/dx3 v3.
+        """
+        P = self.params
+        model = self.model
+        p11, p22, p23, p33 = p
+        # p' = -p M' p on the 2x2 block, M' = dM/dx3 v3
+        s3 = math.sin(x3)
+        d22 = -model.a * s3 * v3
+        d23 = -0.5 * model.a * s3 * v3
+        a0 = p22 * d22 + p23 * d23
+        b0 = p23 * d22 + p33 * d23
+        q22 = -(a0 * p22 + p22 * d23 * p23)
+        q23 = -(a0 * p23 + p22 * d23 * p33)
+        q33 = -(b0 * p23 + p23 * d23 * p33)
+        b0_, b1_ = P.beta0, P.beta1
+        if P.per_joint_bounds:
+            n1 = p11
+            n2 = _sqrt(p22 * p22 + p23 * p23)
+            n3 = _sqrt(p23 * p23 + p33 * p33)
+            d2 = _sqrt(q22 * q22 + q23 * q23)
+            d3 = _sqrt(q23 * q23 + q33 * q33)
+            beta = (b0_ * n1, b0_ * n2, b0_ * n3)
+            kappa = (beta[0] + b1_ * n1, beta[1] + b0_ * d2 + b1_ * n2, beta[2] + b0_ * d3 + b1_ * n3)
+            return beta, kappa
+        lam = model.lambda_max_inv_mass(x3)
+        dnorm = 0.5 * abs(q22 + q33) + _sqrt(0.25 * (q22 - q33) ** 2 + q23 * q23)
+        b = b0_ * lam
+        k = b + b0_ * dnorm + b1_ * lam
+        return (b, b, b), (k, k, k)

@@ -1,0 +1,102 @@
+# Build-id guard for FMUs that bundle the ftmanip package.
+#
+# This file is self-contained (stdlib only) on purpose: ftmanip.fmi.build pastes its source
+# verbatim at the top of every generated slave script, so the guard runs before the slave
+# script imports anything from ftmanip and does not depend on whichever ftmanip copy is loaded.
+# ftmanip.fmi.build imports the same functions to compute the build id at build time.
+import hashlib as _ft_hashlib
+import os as _ft_os
+import sys as _ft_sys
+
+FTMANIP_BUILD_ID_FILE = "_fmu_build_id.txt"   # written into the bundled package by the builder
+FTMANIP_BUILD_ENV = "FTMANIP_FMU_BUILDING"     # set by the builder while pythonfmu imports the script
+
+
+def ftmanip_source_hash(pkg_dir):
+    """sha256 over the package files (relative path + bytes), without caches and the id file."""
+    h = _ft_hashlib.sha256()
+    files = []
+    for root, dirs, names in _ft_os.walk(pkg_dir):
+        dirs[:] = sorted(d for d in dirs if d != "__pycache__" and not d.startswith("."))
+        for n in names:
+            if n.endswith((".pyc", ".pyo")) or n == FTMANIP_BUILD_ID_FILE or n.startswith("."):
+                continue
+            files.append(_ft_os.path.join(root, n))
+    for f in sorted(files, key=lambda p: _ft_os.path.relpath(p, pkg_dir).replace(_ft_os.sep, "/")):
+        rel = _ft_os.path.relpath(f, pkg_dir).replace(_ft_os.sep, "/")
+        h.update(rel.encode() + b"\0")
+        with open(f, "rb") as fh:
+            h.update(fh.read())
+        h.update(b"\0")
+    return h.hexdigest()[:16]
+
+
+def ftmanip_build_id_of(module):
+    """Build id of an imported ftmanip module: the baked id of a bundled copy, else computed from
+    its source files (cached on the module as __fmu_build_id__)."""
+    bid = getattr(module, "__fmu_build_id__", None)
+    if bid:
+        return bid
+    f = getattr(module, "__file__", None)
+    if not f:
+        return "unknown (namespace package)"
+    pkg = _ft_os.path.dirname(_ft_os.path.abspath(f))
+    idf = _ft_os.path.join(pkg, FTMANIP_BUILD_ID_FILE)
+    if _ft_os.path.exists(idf):
+        with open(idf) as fh:
+            bid = fh.read().strip()
+    else:
+        bid = f"{getattr(module, '__version__', '?')}+{ftmanip_source_hash(pkg)}"
+    try:
+        module.__fmu_build_id__ = bid
+    except Exception:  # noqa: BLE001
+        pass
+    return bid
+
+
+def ftmanip_guard(expected, resources_dir):
+    """Make sure the ftmanip that the slave will use is the one bundled in resources_dir.
+
+    - nothing imported yet: import the bundled copy explicitly from resources_dir;
+    - an ftmanip is already imported (another FMU's copy, or an installed one): its build id
+      must equal `expected`, otherwise raise ImportError naming both ids and locations."""
+    if _ft_os.environ.get(FTMANIP_BUILD_ENV):
+        return
+    mod = _ft_sys.modules.get("ftmanip")
+    if mod is None:
+        import importlib.util as _u
+        pkg = _ft_os.path.join(resources_dir, "ftmanip")
+        spec = _u.spec_from_file_location("ftmanip", _ft_os.path.join(pkg, "__init__.py"),
+                                          submodule_search_locations=[pkg])
+        mod = _u.module_from_spec(spec)
+        _ft_sys.modules["ftmanip"] = mod
+        try:
+            spec.loader.exec_module(mod)
+        except BaseException:
+            del _ft_sys.modules["ftmanip"]
+            raise
+    found = ftmanip_build_id_of(mod)
+    if found != expected:
+        raise ImportError(
+            f"ftmanip build mismatch: this FMU bundles ftmanip {expected} (in {resources_dir}), "
+            f"but ftmanip {found} is already imported in this process from "
+            f"{getattr(mod, '__file__', '?')}; load FMUs built from the same ftmanip sources, "
+            f"or use a separate process")
+
+
+def ftmanip_guard_classes(namespace, expected, resources_dir):
+    """Wrap __init__ of the Fmi2Slave subclasses defined in `namespace` so that the guard also runs
+    at every instantiation (pythonfmu re-uses the module imported by the first instance)."""
+    modname = namespace.get("__name__")
+    for obj in list(namespace.values()):
+        if isinstance(obj, type) and obj.__module__ == modname and \
+                any(b.__name__ == "Fmi2Slave" for b in obj.__mro__[1:]) and \
+                not getattr(obj, "_ftmanip_guarded", False):
+            orig = obj.__init__
+
+            def __init__(self, *a, __orig=orig, **kw):
+                ftmanip_guard(expected, resources_dir)
+                __orig(self, *a, **kw)
+
+            obj.__init__ = __init__
+            obj._ftmanip_guarded = True

@@ -1,0 +1,209 @@
+/*
+ * fmi2_status_shim.c -- thin FMI 2.0 co-simulation front end for pythonfmu 0.7.0 FMUs.
+ *
+ * Why: the pythonfmu 0.7.0 C++ wrapper can only return fmi2OK, fmi2Discard (do_step returned
+ * False) or fmi2Fatal (any Python exception). There is no way for Python code to return
+ * fmi2Error or fmi2Warning. This shim sits in binaries/<platform>/<modelIdentifier>.so, loads
+ * the unmodified pythonfmu library (binaries/<platform>/pythonfmu-export.so, next to it) and
+ * forwards every call. While a call runs it records the worst status of the messages the
+ * Python side logs; it returns max(real status, worst logged status) with the logged part capped
+ * at fmi2Error. So the Python side selects the status by logging with that status.
+ *
+ * It also keeps the real library's logging always on (otherwise pythonfmu drops every message
+ * and the status cannot be seen) and filters itself: messages with status >= fmi2Error are always
+ * forwarded to the importer's logger, the others only if the importer enabled logging
+ * (loggingOn / fmi2SetDebugLogging). Category filtering of fmi2SetDebugLogging is not applied.
+ */
+#define _GNU_SOURCE
+#include <dlfcn.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+typedef void* fmi2Component;
+typedef void* fmi2ComponentEnvironment;
+typedef void* fmi2FMUstate;
+typedef unsigned int fmi2ValueReference;
+typedef double fmi2Real;
+typedef int fmi2Integer;
+typedef int fmi2Boolean;
+typedef char fmi2Char;
+typedef const fmi2Char* fmi2String;
+typedef char fmi2Byte;
+typedef enum { fmi2OK, fmi2Warning, fmi2Discard, fmi2Error, fmi2Fatal, fmi2Pending } fmi2Status;
+typedef enum { fmi2ModelExchange, fmi2CoSimulation } fmi2Type;
+typedef enum { fmi2DoStepStatus, fmi2PendingStatus, fmi2LastSuccessfulTime, fmi2Terminated } fmi2StatusKind;
+
+typedef void (*fmi2CallbackLogger)(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String, fmi2String, ...);
+typedef void* (*fmi2CallbackAllocateMemory)(size_t, size_t);
+typedef void (*fmi2CallbackFreeMemory)(void*);
+typedef void (*fmi2StepFinished)(fmi2ComponentEnvironment, fmi2Status);
+typedef struct {
+    fmi2CallbackLogger logger;
+    fmi2CallbackAllocateMemory allocateMemory;
+    fmi2CallbackFreeMemory freeMemory;
+    fmi2StepFinished stepFinished;
+    fmi2ComponentEnvironment componentEnvironment;
+} fmi2CallbackFunctions;
+
+#define EXPORT __attribute__((visibility("default")))
+
+typedef struct {
+    fmi2Component real;
+    fmi2CallbackFunctions user;   /* importer's callbacks */
+    fmi2CallbackFunctions mine;   /* callbacks handed to pythonfmu (must outlive the instance) */
+    int user_logging;
+    int worst;
+} Shim;
+
+static void* lib = NULL;
+
+static void* sym(const char* name)
+{
+    if (!lib) {
+        Dl_info info;
+        char path[4096];
+        if (!dladdr((void*)&sym, &info) || !info.dli_fname) return NULL;
+        strncpy(path, info.dli_fname, sizeof(path) - 64);
+        path[sizeof(path) - 64] = 0;
+        char* slash = strrchr(path, '/');
+        if (slash) slash[1] = 0; else path[0] = 0;
+        strcat(path, "pythonfmu-export.so");
+        lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
+        if (!lib) return NULL;
+    }
+    return dlsym(lib, name);
+}
+
+static void shim_logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
+                        fmi2String category, fmi2String message, ...)
+{
+    Shim* s = (Shim*)env;
+    if ((int)status > s->worst) s->worst = (int)status;
+    if (s->user.logger && (s->user_logging || status >= fmi2Error)) {
+        /* The message is a format string for the importer: escape '%' so that it shows verbatim
+           both for importers that vsnprintf it and for ones that print it as is (apart from %%). */
+        const char* m = message ? message : "";
+        size_t n = strlen(m), extra = 0;
+        for (size_t i = 0; i < n; i++) extra += (m[i] == '%');
+        char* buf = (char*)malloc(n + extra + 1);
+        if (!buf) return;
+        for (size_t i = 0, j = 0; i <= n; i++) {
+            buf[j++] = m[i];
+            if (m[i] == '%') buf[j++] = '%';
+        }
+        s->user.logger(s->user.componentEnvironment, name, status, category ? category : "", buf);
+        free(buf);
+    }
+}
+
+static fmi2Status merge(Shim* s, fmi2Status st)
+{
+    int w = s->worst > fmi2Error ? fmi2Error : s->worst;
+    return (int)st >= w ? st : (fmi2Status)w;
+}
+
+#define REAL(c) (((Shim*)(c))->real)
+#define BEGIN(c) ((Shim*)(c))->worst = fmi2OK
+#define CALL(name, c, ...)                                                        \
+    do {                                                                          \
+        static void* f_ = NULL;                                                   \
+        if (!f_) f_ = sym(#name);                                                 \
+        if (!f_) return fmi2Fatal;                                                \
+        BEGIN(c);                                                                 \
+        fmi2Status st_ = ((fmi2Status(*)())f_)(REAL(c), ##__VA_ARGS__);           \
+        return merge((Shim*)(c), st_);                                            \
+    } while (0)
+
+EXPORT const char* fmi2GetTypesPlatform(void) { return "default"; }
+EXPORT const char* fmi2GetVersion(void) { return "2.0"; }
+
+EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
+                                     fmi2String fmuResourceLocation, const fmi2CallbackFunctions* functions,
+                                     fmi2Boolean visible, fmi2Boolean loggingOn)
+{
+    typedef fmi2Component (*F)(fmi2String, fmi2Type, fmi2String, fmi2String, const fmi2CallbackFunctions*,
+                               fmi2Boolean, fmi2Boolean);
+    F f = (F)sym("fmi2Instantiate");
+    if (!f) {
+        if (functions && functions->logger)
+            functions->logger(functions->componentEnvironment, instanceName, fmi2Fatal, "",
+                              "cannot load pythonfmu-export.so next to the FMU binary: %s", dlerror());
+        return NULL;
+    }
+    Shim* s = (Shim*)calloc(1, sizeof(Shim));
+    if (!s) return NULL;
+    if (functions) s->user = *functions;
+    s->mine = s->user;
+    s->mine.logger = shim_logger;
+    s->mine.componentEnvironment = s;
+    s->user_logging = loggingOn ? 1 : 0;
+    s->real = f(instanceName, fmuType, fmuGUID, fmuResourceLocation, &s->mine, visible, 1);
+    if (!s->real) {
+        free(s);
+        return NULL;
+    }
+    return s;
+}
+
+EXPORT void fmi2FreeInstance(fmi2Component c)
+{
+    if (!c) return;
+    typedef void (*F)(fmi2Component);
+    F f = (F)sym("fmi2FreeInstance");
+    if (f) f(REAL(c));
+    free(c);
+}
+
+EXPORT fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t n, const fmi2String cats[])
+{
+    (void)n; (void)cats;
+    ((Shim*)c)->user_logging = loggingOn ? 1 : 0;
+    return fmi2OK; /* the real library keeps logging on with no category filter */
+}
+
+EXPORT fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tolDef, fmi2Real tol, fmi2Real start,
+                                      fmi2Boolean stopDef, fmi2Real stop)
+{ CALL(fmi2SetupExperiment, c, tolDef, tol, start, stopDef, stop); }
+EXPORT fmi2Status fmi2EnterInitializationMode(fmi2Component c) { CALL(fmi2EnterInitializationMode, c); }
+EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component c) { CALL(fmi2ExitInitializationMode, c); }
+EXPORT fmi2Status fmi2Terminate(fmi2Component c) { CALL(fmi2Terminate, c); }
+EXPORT fmi2Status fmi2Reset(fmi2Component c) { CALL(fmi2Reset, c); }
+
+EXPORT fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real v[]) { CALL(fmi2GetReal, c, vr, n, v); }
+EXPORT fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Integer v[]) { CALL(fmi2GetInteger, c, vr, n, v); }
+EXPORT fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Boolean v[]) { CALL(fmi2GetBoolean, c, vr, n, v); }
+EXPORT fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2String v[]) { CALL(fmi2GetString, c, vr, n, v); }
+EXPORT fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Real v[]) { CALL(fmi2SetReal, c, vr, n, v); }
+EXPORT fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer v[]) { CALL(fmi2SetInteger, c, vr, n, v); }
+EXPORT fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Boolean v[]) { CALL(fmi2SetBoolean, c, vr, n, v); }
+EXPORT fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2String v[]) { CALL(fmi2SetString, c, vr, n, v); }
+
+EXPORT fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate* s) { CALL(fmi2GetFMUstate, c, s); }
+EXPORT fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s) { CALL(fmi2SetFMUstate, c, s); }
+EXPORT fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate* s) { CALL(fmi2FreeFMUstate, c, s); }
+EXPORT fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate s, size_t* n) { CALL(fmi2SerializedFMUstateSize, c, s, n); }
+EXPORT fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate s, fmi2Byte b[], size_t n) { CALL(fmi2SerializeFMUstate, c, s, b, n); }
+EXPORT fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte b[], size_t n, fmi2FMUstate* s) { CALL(fmi2DeSerializeFMUstate, c, b, n, s); }
+
+EXPORT fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference u[], size_t nu,
+                                               const fmi2ValueReference z[], size_t nz, const fmi2Real dv[], fmi2Real dz[])
+{ CALL(fmi2GetDirectionalDerivative, c, u, nu, z, nz, dv, dz); }
+EXPORT fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                                              const fmi2Integer order[], const fmi2Real v[])
+{ CALL(fmi2SetRealInputDerivatives, c, vr, n, order, v); }
+EXPORT fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                                               const fmi2Integer order[], fmi2Real v[])
+{ CALL(fmi2GetRealOutputDerivatives, c, vr, n, order, v); }
+
+EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSetPrior)
+{ CALL(fmi2DoStep, c, t, h, noSetPrior); }
+EXPORT fmi2Status fmi2CancelStep(fmi2Component c) { CALL(fmi2CancelStep, c); }
+
+EXPORT fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind k, fmi2Status* v) { CALL(fmi2GetStatus, c, k, v); }
+EXPORT fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind k, fmi2Real* v) { CALL(fmi2GetRealStatus, c, k, v); }
+EXPORT fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind k, fmi2Integer* v) { CALL(fmi2GetIntegerStatus, c, k, v); }
+EXPORT fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind k, fmi2Boolean* v) { CALL(fmi2GetBooleanStatus, c, k, v); }
+EXPORT fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind k, fmi2String* v) { CALL(fmi2GetStringStatus, c, k, v); }

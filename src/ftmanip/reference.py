@@ -1,0 +1,91 @@
+"""Reference closed-loop simulation in one process, with no FMI in between.
+
+At every t_k = k h: the controller reads x(t_k) and the reference at t_k and returns u_k
+(:meth:`FiniteTimeController.output`); the plant is integrated over [t_k, t_k + h] with u_k held;
+the controller's states advance by h.  This is exactly the order the co-simulation master uses
+(Gauss-Seidel, controller first), so both agree to rounding.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+
+from .controller import FiniteTimeController
+from .plant import Plant
+from .results import Recorder
+from .scenarios import Scenario
+from .trajectory import Trajectory
+from .validation import positive
+
+
+def steps_between(interval: float, step: float, what: str = "output_interval") -> int:
+    """interval / step as a whole number of steps, or a ValueError."""
+    n = round(interval / step)
+    if n < 1 or abs(n * step - interval) > 1e-9 * max(interval, 1.0):
+        raise ValueError(f"{what} = {interval:g} is out of range: must be a positive multiple of the step {step:g}")
+    return n
+
+
+class Progress:
+    """A one-line progress indication on stderr for runs longer than a second or two."""
+
+    def __init__(self, total: float, enabled: bool = True, stream=sys.stderr):
+        self.total = total
+        self.enabled = enabled and stream is not None and stream.isatty()
+        self.stream = stream
+        self.t0 = time.perf_counter()
+        self.last = self.t0
+
+    def __call__(self, t: float):
+        if not self.enabled:
+            return
+        now = time.perf_counter()
+        if now - self.last < 0.25:
+            return
+        self.last = now
+        frac = min(t / self.total, 1.0) if self.total > 0 else 1.0
+        bar = "#" * int(30 * frac)
+        self.stream.write(f"\r[{bar:<30}] {100 * frac:5.1f}%  t = {t:7.3f} s  {now - self.t0:6.1f} s wall")
+        self.stream.flush()
+
+    def close(self):
+        if self.enabled:
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+def simulate(scenario: Scenario, stop_time: float | None = None, step: float | None = None,
+             output_interval: float = 1e-3, progress: bool = False, c32_as_printed: bool = False):
+    """Run the closed loop; returns a structured array with ``time`` and results.COLUMNS."""
+    stop_time = scenario.stop_time if stop_time is None else positive("stop_time", stop_time)
+    h = scenario.step if step is None else positive("step", step)
+    n_steps = steps_between(stop_time, h, "stop_time")
+    every = steps_between(max(output_interval, h), h)
+
+    plant = Plant(scenario.plant, c32_as_printed=c32_as_printed)
+    ctrl = FiniteTimeController(scenario.controller)
+    traj = Trajectory(scenario.trajectory)
+    rec = Recorder(n_steps // every + 1)
+    bar = Progress(stop_time, enabled=progress)
+    zero = (0.0, 0.0, 0.0)
+    try:
+        for k in range(n_steps + 1):
+            t = k * h
+            x = plant.y[0:3]
+            xd, vd, ad = traj.evaluate(t)
+            u = ctrl.output(t, x, xd, vd, ad)
+            if k % every == 0:
+                rec.record(t, x + plant.y[3:6] + plant.tau_d(t) + xd + vd + ad + u + ctrl.tau
+                           + ctrl.x_hat + ctrl.v_hat + ctrl.taud_hat + ctrl.s + ctrl.omega)
+                bar(t)
+            if k == n_steps:
+                break
+            plant.step(t, h, u, zero)
+            ctrl.advance(h)
+            if not math.isfinite(plant.y[0] + plant.y[1] + plant.y[2] + plant.y[3] + plant.y[4] + plant.y[5]):
+                raise FloatingPointError(f"plant state became non-finite at t = {plant.t:g} s")
+    finally:
+        bar.close()
+    return rec.result()

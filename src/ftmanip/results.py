@@ -1,0 +1,58 @@
+"""Result columns shared by ``ftmanip reference`` and ``ftmanip run``, and their recorder.
+
+A row at time t holds every signal at t; ``controller.u`` is the command applied from t on.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+# (component, variable) per signal; each is a 3-vector, columns "component.variable[j]"
+SIGNALS = (
+    ("plant", "x"), ("plant", "v"), ("plant", "tau_d"),
+    ("trajectory", "xd"), ("trajectory", "vd"), ("trajectory", "ad"),
+    ("controller", "u"), ("controller", "tau"), ("controller", "x_hat"), ("controller", "v_hat"),
+    ("controller", "taud_hat"), ("controller", "s"), ("controller", "omega"),
+)
+
+COLUMNS = tuple(f"{c}.{v}[{j}]" for c, v in SIGNALS for j in (1, 2, 3))
+
+
+class Recorder:
+    """Preallocated rows, written once at the end (fmpy's CSV writer)."""
+
+    def __init__(self, n_rows: int, columns=COLUMNS):
+        self.columns = tuple(columns)
+        self.data = np.empty((n_rows, 1 + len(self.columns)))
+        self.n = 0
+
+    def record(self, t: float, values):
+        row = self.data[self.n]
+        row[0] = t
+        row[1:] = values
+        self.n += 1
+
+    def result(self) -> np.ndarray:
+        """The rows so far as a structured array with a ``time`` field."""
+        dtype = [("time", np.float64)] + [(c, np.float64) for c in self.columns]
+        out = np.empty(self.n, dtype=dtype)
+        for i, name in enumerate(out.dtype.names):
+            out[name] = self.data[: self.n, i]
+        return out
+
+
+def write_csv(path, result: np.ndarray):
+    from fmpy.util import write_csv as _write
+
+    _write(str(path), result)
+
+
+def read_csv(path) -> np.ndarray:
+    from fmpy.util import read_csv as _read
+
+    return _read(str(path))
+
+
+def vector(result: np.ndarray, name: str) -> np.ndarray:
+    """(n, 3) array of ``name[1..3]``, e.g. ``vector(r, "plant.x")``."""
+    return np.column_stack([result[f"{name}[{j}]"] for j in (1, 2, 3)])

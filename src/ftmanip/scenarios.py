@@ -1,0 +1,60 @@
+"""The two scenarios: ``paper`` (Section V as printed) and ``corrected`` (the smallest set of
+documented changes that makes the paper's claims hold).  Each change names the erratum it answers
+(E1-E7 of docs/paper-reproduction.md)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from .controller import ControllerParams
+from .plant import PlantParams
+from .trajectory import TrajectoryParams
+
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str
+    plant: PlantParams = field(default_factory=PlantParams)
+    controller: ControllerParams = field(default_factory=ControllerParams)
+    trajectory: TrajectoryParams = field(default_factory=TrajectoryParams)
+    step: float = 1e-4          # default communication / sample step (docs: error versus step)
+    stop_time: float = 10.0
+    changes: tuple = ()         # (erratum, change) pairs, for the report
+
+
+PAPER = Scenario("paper")
+
+# Joint 1 limits (E3): the smallest symmetric-in-margin limits with which the corrected loop meets
+# the targets, found by ``ftmanip.studies.joint1_limit`` (docs/paper-reproduction.md).
+JOINT1_U_UPPER = 240.0
+JOINT1_U_LOWER = 180.0
+
+CORRECTED = Scenario(
+    "corrected",
+    controller=ControllerParams(
+        velocity_observer="super-twisting",
+        per_joint_bounds=True,
+        filtered_tau_s=True,
+        delta_u_feedback=False,
+        t_switch=0.5,
+        u_upper=(JOINT1_U_UPPER, 80.0, 80.0),
+        u_lower=(JOINT1_U_LOWER, 60.0, 60.0),
+    ),
+    changes=(
+        ("E1", "C[3,2] = +l2 l3 m3 sin(x3)/2 (Lagrangian of (4)); in the plant and the controller's model"),
+        ("E2", "velocity observer: super-twisting (Davila, Fridman, Levant 2005) instead of (14)"),
+        ("E3", f"joint 1 limits u_upper = {JOINT1_U_UPPER:g} N, u_lower = {JOINT1_U_LOWER:g} N (joints 2, 3 keep 80/60 N.m)"),
+        ("E4", "per-joint switching bounds beta0 ||p_j|| instead of beta0 lambda_max(M^-1); filtered phi_hat in tau_s"),
+        ("E5", "no -Delta_u feedback in (12): tau is the unsaturated law, u = sat(tau)"),
+        ("E7", "switch time of (16) t_switch = 0.5 s, after the super-twisting observer has converged"),
+    ),
+)
+
+SCENARIOS = {s.name: s for s in (PAPER, CORRECTED)}
+
+
+def get(name: str) -> Scenario:
+    try:
+        return SCENARIOS[name]
+    except KeyError:
+        raise ValueError(f"scenario = {name!r} is not allowed: must be one of {', '.join(map(repr, SCENARIOS))}") from None
