@@ -23,13 +23,15 @@ import math
 from dataclasses import dataclass, fields
 
 from .dynamics import ManipulatorModel, ManipulatorParams
-from .observers import DisturbanceObserver, PaperVelocityObserver, SuperTwistingObserver, sgn
+from .observers import (DisturbanceObserver, ImplicitDisturbanceObserver, ImplicitSuperTwistingObserver,
+                        PaperVelocityObserver, SuperTwistingObserver, implicit_sgn_step, sgn)
 from .validation import choice, finite, nonnegative, open_unit, positive, vector3
 
 _copysign = math.copysign
 _sqrt = math.sqrt
 
 VELOCITY_OBSERVERS = ("super-twisting", "paper")
+DISCRETIZATIONS = ("explicit", "implicit")
 
 
 @dataclass(frozen=True)
@@ -72,6 +74,7 @@ class ControllerParams:
     filtered_tau_s: bool = False
     delta_u_feedback: bool = True
     filter_time: float = 0.01
+    discretization: str = "explicit"
     # start-up switch (16)
     t_switch: float = 4.2
     hold_kp: tuple = (300.0, 20.0, 20.0)
@@ -93,6 +96,7 @@ class ControllerParams:
             positive(name, getattr(self, name))
         nonnegative("t_switch", self.t_switch)
         choice("velocity_observer", self.velocity_observer, VELOCITY_OBSERVERS)
+        choice("discretization", self.discretization, DISCRETIZATIONS)
         for name, check in (("sto_L", positive), ("hold_kp", nonnegative), ("hold_kd", nonnegative),
                             ("u_upper", nonnegative), ("u_lower", nonnegative), ("x_hat0", finite),
                             ("v_hat0", finite), ("omega0", finite)):
@@ -115,13 +119,18 @@ def saturate(tau, u_upper, u_lower):
 
 class FiniteTimeController:
     """Controller-with-observers.  Outputs after :meth:`output`: ``u``, ``tau``, ``x_hat``,
-    ``v_hat``, ``taud_hat``, ``s``, ``omega`` (lists of 3)."""
+    ``v_hat``, ``taud_hat``, ``s``, ``omega`` (lists of 3).
+
+    :meth:`output` does not change the state (it may be called again at the same sample with
+    new inputs); :meth:`advance` commits the sample and moves to the next one.
+    """
 
     def __init__(self, params: ControllerParams | None = None):
         self.params = p = params or ControllerParams()
         self.model = ManipulatorModel(p.manipulator)
         self._wx = p.varpi_x
         self._wv = p.varpi_x / (2.0 - p.varpi_x)  # varpi_v = varpi_x / (2 - varpi_x), (11)
+        self._implicit = p.discretization == "implicit"
         self.reset()
 
     # --- state ----------------------------------------------------------------------------
@@ -130,14 +139,16 @@ class FiniteTimeController:
         if p.velocity_observer == "paper":
             self.vobs = PaperVelocityObserver(p.sigma0, p.sigma2, p.sigma3, p.xi, p.kappa, p.beta0,
                                               p.x_hat0, p.v_hat0)
+        elif self._implicit:
+            self.vobs = ImplicitSuperTwistingObserver(p.sto_L, p.x_hat0, p.v_hat0)
         else:
             self.vobs = SuperTwistingObserver(p.sto_L, p.x_hat0, p.v_hat0)
-        self.dobs = DisturbanceObserver(p.k, p.gamma, p.c)
+        self.dobs = (ImplicitDisturbanceObserver if self._implicit else DisturbanceObserver)(p.k, p.gamma, p.c)
         self.q = [0.0, 0.0, 0.0]        # tau_s = q - Phi
         self.taud_f = [0.0, 0.0, 0.0]   # filtered tau_d_hat (the usable estimate)
         self.taud_r = [0.0, 0.0, 0.0]   # its rate (state of the type-2 filter)
         self.delta_u = [0.0, 0.0, 0.0]  # previous sample's u - tau (E5, as printed)
-        self.x_hold = None              # position held by c_tau of (16)
+        self.x_hold = [0.0, 0.0, 0.0]   # position held by c_tau of (16)
         self.started = False
         self._cache = None
         self.u = [0.0] * 3
@@ -146,24 +157,22 @@ class FiniteTimeController:
         self.s = [0.0] * 3
         self.omega = list(p.omega0)
 
-    STATE_KEYS = ("x_hat", "v_hat", "z", "q", "taud_f", "taud_r", "delta_u", "x_hold", "started")
+    _OWN_STATE = ("q", "taud_f", "taud_r", "delta_u", "x_hold")
 
     def get_state(self) -> dict:
         """Every evolving state, JSON-serialisable (floats round-trip exactly through repr)."""
-        return {"x_hat": list(self.vobs.x_hat), "v_hat": list(self.vobs.v_hat), "z": list(self.dobs.z),
-                "q": list(self.q), "taud_f": list(self.taud_f), "taud_r": list(self.taud_r), "delta_u": list(self.delta_u),
-                "x_hold": None if self.x_hold is None else list(self.x_hold), "started": self.started}
+        state = {k: list(getattr(self, k)) for k in self._OWN_STATE}
+        state["started"] = self.started
+        state["vobs"] = self.vobs.get_state()
+        state["dobs"] = self.dobs.get_state()
+        return state
 
     def set_state(self, state: dict):
-        self.vobs.x_hat = list(state["x_hat"])
-        self.vobs.v_hat = list(state["v_hat"])
-        self.dobs.z = list(state["z"])
-        self.q = list(state["q"])
-        self.taud_f = list(state["taud_f"])
-        self.taud_r = list(state["taud_r"])
-        self.delta_u = list(state["delta_u"])
-        self.x_hold = None if state["x_hold"] is None else list(state["x_hold"])
+        for k in self._OWN_STATE:
+            setattr(self, k, [float(v) for v in state[k]])
         self.started = bool(state["started"])
+        self.vobs.set_state(state["vobs"])
+        self.dobs.set_state(state["dobs"])
         self._cache = None
 
     @property
@@ -176,23 +185,28 @@ class FiniteTimeController:
 
     # --- the sample ---------------------------------------------------------------------------
     def output(self, t, x, xd, vd, ad):
-        """u_k = sat(tau_k) at t_k from x(t_k) and the reference at t_k; (11), (12), (16), (7)."""
+        """u_k = sat(tau_k) at t_k from x(t_k) and the reference at t_k; (9), (11), (12), (16), (7)."""
         P = self.params
         model = self.model
-        vh = self.vobs.v_hat
         if not self.started:
-            # z(0) = e_v(0) + w(0) makes w(0) the parameter omega0
-            self.dobs.z = [vh[j] - vd[j] + P.omega0[j] for j in range(3)]
+            # z(0) = e_v(0) + w(0) makes w(0) the parameter omega0; c_tau holds x(0)
+            vh0 = self.vobs.v_hat
+            self.dobs.z = [vh0[j] - vd[j] + P.omega0[j] for j in range(3)]
+            if self._implicit:
+                self.dobs.z = [self.dobs.z[j] + vd[j] for j in range(3)]  # zeta = z + v_d
             self.x_hold = list(x)
             self.started = True
+        self.vobs.correct(x)                                      # implicit: uses x_k
+        vh = self.vobs.v_hat
 
         p = model.inverse_mass(x[2])
         p11, p22, p23, p33 = p
-        f = model.f(x, vh)                                         # Remark 1: f(x, v_hat)
+        f = model.f(x, vh)                                        # Remark 1: f(x, v_hat)
         ev = [vh[0] - vd[0], vh[1] - vd[1], vh[2] - vd[2]]
         ex = [x[0] - xd[0], x[1] - xd[1], x[2] - xd[2]]
         beta, kappa_s = self._bounds(x[2], p, vh[2])
-        w, phi_hat = self.dobs.estimate(ev, f, beta)              # (9)
+        w, phi_hat = self.dobs.estimate(ev, f, beta, vd)              # (9)
+
         c3 = math.cos(x[2])
         m22 = model.k22 + model.a * c3
         m23 = model.k23 + 0.5 * model.a * c3
@@ -202,15 +216,22 @@ class FiniteTimeController:
             Phi = [-p11 * td[0], -(p22 * td[1] + p23 * td[2]), -(p23 * td[1] + p33 * td[2])]
         else:
             Phi = phi_hat
+        # s = w + Phi + tau_s = w + q, (22); q' = -eps s - varsigma sig^c(s) - kappa_s sgn(s)
         q = self.q
+        if self._implicit and self.dobs.h > 0.0:
+            h = self.dobs.h
+            s = [implicit_sgn_step(w[j] + q[j], h * P.epsilon, h * P.varsigma, P.c, h * kappa_s[j])[0]
+                 for j in range(3)]
+            q = [s[j] - w[j] for j in range(3)]
+        else:
+            s = [w[0] + q[0], w[1] + q[1], w[2] + q[2]]
         tau_s = [q[0] - Phi[0], q[1] - Phi[1], q[2] - Phi[2]]
-        s = [w[0] + q[0], w[1] + q[1], w[2] + q[2]]               # s = w + Phi + tau_s, (22)
 
         if t < P.t_switch:                                        # (16): tau' = c_tau
-            G = model.weight
             xh0 = self.x_hold
             kp, kd = P.hold_kp, P.hold_kd
-            tau = [(G if j == 0 else 0.0) + kp[j] * (xh0[j] - x[j]) - kd[j] * vh[j] for j in range(3)]
+            tau = [kp[j] * (xh0[j] - x[j]) - kd[j] * vh[j] for j in range(3)]
+            tau[0] += model.weight
         else:                                                     # (12)
             wx, wv = self._wx, self._wv
             r = [0.0, 0.0, 0.0]
@@ -231,20 +252,21 @@ class FiniteTimeController:
         # tau_d_hat = -p^-1 phi_hat (9), unfiltered, for the filter update
         td_raw = [-model.m11 * phi_hat[0], -(m22 * phi_hat[1] + m23 * phi_hat[2]),
                   -(m23 * phi_hat[1] + m33 * phi_hat[2])]
-        self._cache = (x, ad, f, pu, phi_hat, td_raw, s, kappa_s)
+        self._cache = (x, vd, ad, ev, f, pu, w, phi_hat, td_raw, s, q, kappa_s)
         return u
 
     def advance(self, h):
-        """Move every state from t_k to t_k + h with u_k held (explicit Euler)."""
-        x, ad, f, pu, phi_hat, td_raw, s, kappa_s = self._cache
+        """Commit the sample t_k and move every state to t_k + h with u_k held."""
+        x, vd, ad, ev, f, pu, w, phi_hat, td_raw, s, q, kappa_s = self._cache
         P = self.params
-        self.dobs.update(h, phi_hat, f, pu, ad)
-        self.vobs.update(h, x, f, pu, self.model)
-        eps, vs, c = P.epsilon, P.varsigma, P.c
-        q = self.q
-        for j in range(3):
-            sj = s[j]
-            q[j] += h * (-eps * sj - vs * _copysign(abs(sj) ** c, sj) - kappa_s[j] * sgn(sj))
+        self.dobs.update(h, w, phi_hat, ev, f, pu, ad, vd)
+        self.vobs.predict(h, x, f, pu, self.model)
+        if self._implicit:
+            self.q = q
+        else:
+            eps, vs, c = P.epsilon, P.varsigma, P.c
+            self.q = [q[j] + h * (-eps * s[j] - vs * _copysign(abs(s[j]) ** c, s[j]) - kappa_s[j] * sgn(s[j]))
+                      for j in range(3)]
         # type-2 tracking filter of tau_d_hat: y' = r + 2 wf e, r' = wf^2 e, e = raw - y
         # (critically damped, no steady lag on ramps: a first-order filter's lag is not rejected)
         wf = 1.0 / P.filter_time

@@ -23,7 +23,22 @@ def sig(y, a):
     return _copysign(abs(y) ** a, y)
 
 
-class DisturbanceObserver:
+class _State:
+    """State of an observer as a JSON-able dict (lists of floats, floats)."""
+
+    __slots__ = ()
+    STATE: tuple = ()
+
+    def get_state(self) -> dict:
+        return {k: (list(v) if isinstance(v, list) else v) for k in self.STATE for v in (getattr(self, k),)}
+
+    def set_state(self, state: dict):
+        for k in self.STATE:
+            v = state[k]
+            setattr(self, k, list(v) if isinstance(v, list) else float(v))
+
+
+class DisturbanceObserver(_State):
     """Finite-time disturbance observer, eq (9).
 
         phi_hat = -K w - f - gamma sig^c(w) - (beta_j + |f_j|) sgn(w),   w = z - e_v
@@ -35,6 +50,7 @@ class DisturbanceObserver:
     """
 
     __slots__ = ("k", "gamma", "c", "z")
+    STATE = ("z",)
 
     def __init__(self, k, gamma, c, z0=(0.0, 0.0, 0.0)):
         self.k = k
@@ -42,7 +58,7 @@ class DisturbanceObserver:
         self.c = c
         self.z = list(z0)
 
-    def estimate(self, ev, f, beta):
+    def estimate(self, ev, f, beta, vd=None):
         """Returns (w, phi_hat) at the sample."""
         k, gamma, c, z = self.k, self.gamma, self.c, self.z
         w = [z[0] - ev[0], z[1] - ev[1], z[2] - ev[2]]
@@ -53,13 +69,13 @@ class DisturbanceObserver:
             phi[j] = -k * wj - fj - gamma * _copysign(abs(wj) ** c, wj) - (beta[j] + abs(fj)) * sgn(wj)
         return w, phi
 
-    def update(self, h, phi_hat, f, pu, ad):
+    def update(self, h, w, phi_hat, ev, f, pu, ad, vd=None):
         z = self.z
         for j in range(3):
             z[j] += h * (phi_hat[j] + f[j] + pu[j] - ad[j])
 
 
-class SuperTwistingObserver:
+class SuperTwistingObserver(_State):
     """Super-twisting velocity observer of Davila, Fridman and Levant, "Second-order sliding-mode
     observer for mechanical systems", IEEE TAC 50(11), 2005 (the default; E2).
 
@@ -72,6 +88,7 @@ class SuperTwistingObserver:
     """
 
     __slots__ = ("lam1", "lam2", "x_hat", "v_hat")
+    STATE = ("x_hat", "v_hat")
 
     def __init__(self, L, x_hat0, v_hat0):
         self.lam1 = [1.5 * _sqrt(Lj) for Lj in L]
@@ -79,7 +96,10 @@ class SuperTwistingObserver:
         self.x_hat = list(x_hat0)
         self.v_hat = list(v_hat0)
 
-    def update(self, h, x, f, pu, model=None):
+    def correct(self, x):
+        """Explicit scheme: nothing happens at the sample."""
+
+    def predict(self, h, x, f, pu, model):
         xh, vh, l1, l2 = self.x_hat, self.v_hat, self.lam1, self.lam2
         for j in range(3):
             e = x[j] - xh[j]
@@ -88,7 +108,7 @@ class SuperTwistingObserver:
             vh[j] += h * (f[j] + pu[j] + l2[j] * s)
 
 
-class PaperVelocityObserver:
+class PaperVelocityObserver(_State):
     """The velocity observer (14) exactly as printed (E2: no signed output injection into v_hat',
     so v_hat does not converge to v).  sig(y) with no exponent read as y.
 
@@ -101,6 +121,7 @@ class PaperVelocityObserver:
     """
 
     __slots__ = ("sigma0", "sigma1", "sigma2", "sigma3", "xi", "kappa", "beta0", "x_hat", "v_hat")
+    STATE = ("x_hat", "v_hat")
 
     def __init__(self, sigma0, sigma2, sigma3, xi, kappa, beta0, x_hat0, v_hat0):
         self.sigma0 = sigma0
@@ -125,7 +146,10 @@ class PaperVelocityObserver:
         L2 = 2.0 * lam * nBC * nv * nv
         return (nv + kap) * L1 + L2 + self.sigma1 * kap + self.sigma2 * (nv + kap) ** self.xi + lam * self.beta0
 
-    def update(self, h, x, f, pu, model):
+    def correct(self, x):
+        """Explicit scheme: nothing happens at the sample."""
+
+    def predict(self, h, x, f, pu, model):
         hg = self.gain(x[2], model)
         xh, vh = self.x_hat, self.v_hat
         s03 = self.sigma0 + self.sigma3
@@ -133,3 +157,145 @@ class PaperVelocityObserver:
             e = xh[j] - x[j]
             xh[j] += h * (vh[j] - s03 * e - hg * sgn(e) - self.sigma2 * sig(e, self.xi))
             vh[j] += h * (-self.sigma1 * vh[j] - self.sigma3 * abs(e) + f[j] + pu[j])
+
+
+# --- implicit (backward) Euler discretisation ---------------------------------------------------
+# Acary and Brogliato, "Implicit Euler numerical scheme and chattering-free implementation of
+# sliding mode systems", Systems & Control Letters 59, 2010; Brogliato, Polyakov and Efimov, "The
+# implicit discretization of the super-twisting sliding-mode control algorithm", IEEE TAC 65(8),
+# 2020.  The set-valued sgn is solved for at each sample: once on the sliding set the state stays
+# exactly there and sgn takes its equivalent value, so nothing chatters and the switching terms
+# deliver the equivalent output injection directly.
+
+
+def implicit_sgn_step(b, k_lin, k_pow, c, k_sgn):
+    """Solve y + k_lin y + k_pow sig^c(y) + k_sgn S = b, S in Sgn(y), for (y, S).
+
+    k_lin, k_pow, k_sgn >= 0 (already multiplied by h), 0 < c < 1.  If |b| <= k_sgn the
+    solution is y = 0, S = b / k_sgn; otherwise y = sgn(b) r with r > 0 the root of the monotone
+    r (1 + k_lin) + k_pow r^c = |b| - k_sgn (safeguarded Newton).
+    """
+    ab = abs(b)
+    if ab <= k_sgn:
+        return 0.0, (b / k_sgn if k_sgn > 0.0 else 0.0)
+    R = ab - k_sgn
+    a1 = 1.0 + k_lin
+    if k_pow == 0.0:
+        return _copysign(R / a1, b), sgn(b)
+    lo, hi = 0.0, R / a1
+    r = hi
+    for _ in range(60):
+        g = a1 * r + k_pow * r ** c - R
+        if g > 0.0:
+            hi = r
+        else:
+            lo = r
+        r_new = r - g / (a1 + k_pow * c * r ** (c - 1.0)) if r > 0.0 else 0.5 * (lo + hi)
+        if not lo < r_new < hi:
+            r_new = 0.5 * (lo + hi)
+        if abs(r_new - r) <= 1e-15 * hi:
+            r = r_new
+            break
+        r = r_new
+    return _copysign(r, b), sgn(b)
+
+
+class ImplicitSuperTwistingObserver(_State):
+    """The super-twisting observer above, implicit Euler (chattering-free).
+
+    From t_{k-1} to t_k, with F = f(x, v_hat) + p u taken at t_{k-1} (explicit part):
+
+        x_hat_k = x_hat_{k-1} + h (m_k + lambda1 |e_k|^(1/2) S_k)
+        m_k = m_{k-1} + h (F + lambda2 S_k),   e_k = x_k - x_hat_k,  S_k in Sgn(e_k)
+
+    solved in closed form.  On the sliding set m_k is the backward difference of x, i.e. the
+    velocity at t_k - h/2; the estimate published at t_k is v_hat_k = m_k + (h/2)(F + lambda2
+    S_k), second-order accurate.  (A trapezoidal x_hat' instead has a pole at z = -1 and rings.)  ``correct(x_k)`` at the sample (direct feedthrough from the measured
+    x_k), ``predict(h, F)`` after it.
+    """
+
+    __slots__ = ("lam1", "lam2", "x_hat", "v_hat", "m", "F", "x_pred", "v_pred", "h")
+    STATE = ("x_hat", "v_hat", "m", "F", "x_pred", "v_pred", "h")
+
+    def __init__(self, L, x_hat0, v_hat0):
+        self.lam1 = [1.5 * _sqrt(Lj) for Lj in L]
+        self.lam2 = [1.1 * Lj for Lj in L]
+        self.x_hat = list(x_hat0)
+        self.v_hat = list(v_hat0)
+        self.m = list(v_hat0)
+        self.F = [0.0, 0.0, 0.0]
+        self.x_pred = list(x_hat0)
+        self.v_pred = list(v_hat0)
+        self.h = 0.0  # step since the last correction (0: nothing to correct yet)
+
+    def correct(self, x):
+        h = self.h
+        if h == 0.0:
+            return
+        xh, vh, xp, vp = self.x_hat, self.v_hat, self.x_pred, self.v_pred
+        m, F = self.m, self.F
+        for j in range(3):
+            a = x[j] - xp[j]
+            k1 = h * self.lam1[j]
+            k2 = h * h * self.lam2[j]
+            if abs(a) <= k2:
+                S = a / k2
+                e = 0.0
+            else:
+                S = sgn(a)
+                r = 0.5 * (-k1 + _sqrt(k1 * k1 + 4.0 * (abs(a) - k2)))
+                e = S * r * r
+            xh[j] = x[j] - e
+            m[j] = vp[j] + h * self.lam2[j] * S
+            vh[j] = m[j] + 0.5 * h * (F[j] + self.lam2[j] * S)
+
+    def predict(self, h, x, f, pu, model=None):
+        xh, vh = self.x_hat, self.v_hat
+        m, hh = self.m, h * h
+        F = self.F = [f[j] + pu[j] for j in range(3)]
+        self.x_pred = [xh[j] + h * m[j] + hh * F[j] for j in range(3)]
+        self.v_pred = [m[j] + h * F[j] for j in range(3)]
+        self.h = h
+
+
+class ImplicitDisturbanceObserver(_State):
+    """The disturbance observer (9), implicit Euler (chattering-free).
+
+    With z' = -K w - gamma sig^c(w) - (beta + |f|) sgn(w) + p u - v_d' (the z' of (9)),
+    integrated as zeta = z + v_d (so v_d' is integrated exactly), the linear, power and
+    switching terms are taken at t_k and p u at t_{k-1}:
+    w_k = zeta_pred - v_hat_k - h (K w_k + gamma sig^c(w_k) + (beta + |f|) S_k), solved by
+    :func:`implicit_sgn_step`; then phi_hat_k = -K w_k - f - gamma sig^c(w_k) - (beta+|f|) S_k.
+    ``z`` holds zeta_pred between samples.
+    """
+
+    __slots__ = ("k", "gamma", "c", "z", "h")
+    STATE = ("z", "h")
+
+    def __init__(self, k, gamma, c, z0=(0.0, 0.0, 0.0)):
+        self.k = k
+        self.gamma = gamma
+        self.c = c
+        self.z = list(z0)  # z predicted for the next sample (before its implicit part)
+        self.h = 0.0
+
+    def estimate(self, ev, f, beta, vd):
+        """(w_k, phi_hat_k); does not change the state (may be called again at the sample)."""
+        h, k, gamma, c, z = self.h, self.k, self.gamma, self.c, self.z
+        w = [0.0, 0.0, 0.0]
+        phi = [0.0, 0.0, 0.0]
+        for j in range(3):
+            G = beta[j] + abs(f[j])
+            b = z[j] - vd[j] - ev[j]
+            if h == 0.0:
+                wj = b
+                S = sgn(wj)
+            else:
+                wj, S = implicit_sgn_step(b, h * k, h * gamma, c, h * G)
+            w[j] = wj
+            phi[j] = -k * wj - f[j] - gamma * _copysign(abs(wj) ** c, wj) - G * S
+        return w, phi
+
+    def update(self, h, w, phi_hat, ev, f, pu, ad, vd):
+        self.z = [w[j] + ev[j] + vd[j] + h * pu[j] for j in range(3)]
+        self.h = h

@@ -34,9 +34,10 @@ CORRECTED = Scenario(
     controller=ControllerParams(
         velocity_observer="super-twisting",
         per_joint_bounds=True,
-        filtered_tau_s=True,
+        filtered_tau_s=False,
+        discretization="implicit",
         delta_u_feedback=False,
-        t_switch=0.5,
+        t_switch=0.25,
         u_upper=(JOINT1_U_UPPER, 80.0, 80.0),
         u_lower=(JOINT1_U_LOWER, 60.0, 60.0),
     ),

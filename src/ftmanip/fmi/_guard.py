@@ -62,6 +62,11 @@ def ftmanip_guard(expected, resources_dir):
       must equal `expected`, otherwise raise ImportError naming both ids and locations."""
     if _ft_os.environ.get(FTMANIP_BUILD_ENV):
         return
+    # pythonfmu inserts the resources folder into sys.path at every instantiation: drop repeats
+    while _ft_sys.path.count(resources_dir) > 1:
+        _ft_sys.path.reverse()
+        _ft_sys.path.remove(resources_dir)
+        _ft_sys.path.reverse()
     mod = _ft_sys.modules.get("ftmanip")
     if mod is None:
         import importlib.util as _u
