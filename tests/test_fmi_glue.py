@@ -329,3 +329,21 @@ def test_simulate_fmu_with_start_values(toy):
                      output=["x", "y[1]"])
     assert r["x"][0] == 0.2 and r["y[1]"][0] == pytest.approx(2.0)
     assert r["time"][-1] == pytest.approx(0.5)
+
+
+def test_different_fmus_coexist_and_share_the_bundled_copy(toy, tmp_path, mk):
+    script = tmp_path / "MassSpringB.py"
+    script.write_text(TOY_SRC.replace("class MassSpring(", "class MassSpringB("))
+    fmu_b = build_fmu(script, tmp_path / "out")
+    md = read_model_description(str(fmu_b))
+    log = Log()
+    b = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(fmu_b), str(tmp_path / "x")),
+                  modelIdentifier="MassSpringB", instanceName="b")
+    b.instantiate(callbacks=log.cb, loggingOn=True)   # same build id -> accepted
+    b._vr = toy[3]
+    a = mk("a")
+    init(a)
+    init(b)
+    assert _run(a, 50, 0) == _run(b, 50, 0)
+    b.terminate()
+    b.freeInstance()

@@ -56,9 +56,20 @@ class Progress:
             self.stream.flush()
 
 
+class Diverged(ArithmeticError):
+    """The closed loop left the floating-point range; ``result`` holds the rows up to then."""
+
+    def __init__(self, t: float, cause: str, result):
+        super().__init__(f"the closed loop diverged at t = {t:.6g} s ({cause}); results up to then kept")
+        self.t = t
+        self.result = result
+
+
 def simulate(scenario: Scenario, stop_time: float | None = None, step: float | None = None,
              output_interval: float = 1e-3, progress: bool = False, c32_as_printed: bool = False):
-    """Run the closed loop; returns a structured array with ``time`` and results.COLUMNS."""
+    """Run the closed loop; returns a structured array with ``time`` and results.COLUMNS.
+
+    Raises :class:`Diverged` (carrying the rows so far) if a state becomes non-finite."""
     stop_time = scenario.stop_time if stop_time is None else positive("stop_time", stop_time)
     h = scenario.step if step is None else positive("step", step)
     n_steps = steps_between(stop_time, h, "stop_time")
@@ -70,6 +81,7 @@ def simulate(scenario: Scenario, stop_time: float | None = None, step: float | N
     rec = Recorder(n_steps // every + 1)
     bar = Progress(stop_time, enabled=progress)
     zero = (0.0, 0.0, 0.0)
+    t = 0.0
     try:
         for k in range(n_steps + 1):
             t = k * h
@@ -84,8 +96,10 @@ def simulate(scenario: Scenario, stop_time: float | None = None, step: float | N
                 break
             plant.step(t, h, u, zero)
             ctrl.advance(h)
-            if not math.isfinite(plant.y[0] + plant.y[1] + plant.y[2] + plant.y[3] + plant.y[4] + plant.y[5]):
-                raise FloatingPointError(f"plant state became non-finite at t = {plant.t:g} s")
+            if not math.isfinite(sum(plant.y)):
+                raise FloatingPointError("the plant state became non-finite")
+    except (ArithmeticError, ValueError) as exc:  # OverflowError, FloatingPointError, math domain
+        raise Diverged(t, f"{type(exc).__name__}: {exc}", rec.result()) from None
     finally:
         bar.close()
     return rec.result()

@@ -24,16 +24,17 @@ class Scenario:
 
 PAPER = Scenario("paper")
 
-# Joint 1 limits (E3): the smallest symmetric-in-margin limits with which the corrected loop meets
-# the targets, found by ``ftmanip.studies.joint1_limit`` (docs/paper-reproduction.md).
-JOINT1_U_UPPER = 240.0
-JOINT1_U_LOWER = 180.0
+# Joint 1 limits (E3): exact tracking of x_d1 = sin 8t needs u1 in [-162.35, 223.21] N
+# (studies.joint1_force_range); the limits are that range rounded up to whole newtons, the smallest
+# that lets the error go to zero.  Below it joint 1 is clipped at every peak of a_d1 and its error
+# stays finite (``ftmanip study joint1``).
+JOINT1_U_UPPER = 224.0
+JOINT1_U_LOWER = 163.0
 
 CORRECTED = Scenario(
     "corrected",
     controller=ControllerParams(
         velocity_observer="super-twisting",
-        per_joint_bounds=True,
         filtered_tau_s=False,
         discretization="implicit",
         delta_u_feedback=False,
@@ -45,9 +46,9 @@ CORRECTED = Scenario(
         ("E1", "C[3,2] = +l2 l3 m3 sin(x3)/2 (Lagrangian of (4)); in the plant and the controller's model"),
         ("E2", "velocity observer: super-twisting (Davila, Fridman, Levant 2005) instead of (14)"),
         ("E3", f"joint 1 limits u_upper = {JOINT1_U_UPPER:g} N, u_lower = {JOINT1_U_LOWER:g} N (joints 2, 3 keep 80/60 N.m)"),
-        ("E4", "per-joint switching bounds beta0 ||p_j|| instead of beta0 lambda_max(M^-1); filtered phi_hat in tau_s"),
+        ("E4", "implicit (backward) Euler discretisation of every sliding-mode term: no chattering, phi_hat usable in tau_s unfiltered"),
         ("E5", "no -Delta_u feedback in (12): tau is the unsaturated law, u = sat(tau)"),
-        ("E7", "switch time of (16) t_switch = 0.5 s, after the super-twisting observer has converged"),
+        ("E7", "switch time of (16) t_switch = 0.25 s, after the super-twisting observer has converged"),
     ),
 )
 

@@ -1,0 +1,184 @@
+"""Command-line interface: a small layer over the library.  Errors print one line and exit
+non-zero; no tracebacks."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+EXAMPLES = {
+    "reference": "ftmanip reference --scenario corrected --output results/reference.csv",
+    "plot": "ftmanip plot results/reference.csv --output results/figures",
+    "study": "ftmanip study ablation",
+    "build": "ftmanip build",
+    "run": "ftmanip run --output results/corrected.csv --plot results/figures",
+    "validate": "ftmanip validate fmus/Manipulator3DOF.fmu ssp/Manipulator_corrected.ssp",
+}
+
+
+class CliError(Exception):
+    """An error reported as one line (exit code 1)."""
+
+
+def _sub(subs, name, help_, description):
+    return subs.add_parser(name, help=help_, description=description,
+                           epilog=f"example:\n  {EXAMPLES[name]}",
+                           formatter_class=argparse.RawDescriptionHelpFormatter)
+
+
+def _positive_float(text):
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not v > 0:
+        raise argparse.ArgumentTypeError(f"{text!r} is out of range: must be > 0")
+    return v
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="ftmanip",
+        description="Finite-time trajectory tracking of a 3-DOF P-R-R manipulator (Chen et al., IEEE Access "
+                    "2018) as FMI 2.0 co-simulation FMUs, an SSP system and a master algorithm.",
+        epilog="examples:\n  " + "\n  ".join(EXAMPLES.values()),
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    subs = p.add_subparsers(dest="command", metavar="COMMAND")
+
+    r = _sub(subs, "reference", "run the closed loop in one process (no FMI)",
+             "Run the closed loop in one process: the plant integrated over each step with the command "
+             "held, the controller updated once per step. Writes a CSV with the co-simulation's column names.")
+    r.add_argument("--scenario", default="corrected", help="corrected (default) or paper")
+    r.add_argument("--stop-time", type=_positive_float, help="simulated time in s (default: the scenario's, 10)")
+    r.add_argument("--step", type=_positive_float, help="communication/sample step h in s (default: the scenario's)")
+    r.add_argument("--output-interval", type=_positive_float, default=1e-3, help="recording interval in s (default 1e-3)")
+    r.add_argument("--output", default="results/reference.csv", help="CSV file to write")
+    r.add_argument("--plot", metavar="DIR", help="also draw the figures into DIR")
+
+    pl = _sub(subs, "plot", "draw the paper-like figures from a results CSV",
+              "Draw Fig. 3 (v_hat vs v), Fig. 4 (taud_hat vs tau_d), Fig. 5 (x vs x_d), the tracking error "
+              "on a log scale and the commands u from a results CSV.")
+    pl.add_argument("csv")
+    pl.add_argument("--output", default="results/figures", help="directory for the PNG files")
+
+    st = _sub(subs, "study", "run a study of docs/paper-reproduction.md and print its table",
+              "Run one study and print a Markdown table: convergence (Ta, Tc, Ttol of both scenarios), "
+              "step (error versus step), ablation (each correction undone), joint1 (E3 limits).")
+    st.add_argument("name", choices=("convergence", "step", "ablation", "joint1"))
+
+    b = _sub(subs, "build", "build the FMUs and the SSPs",
+             "Build fmus/*.fmu from the sources under fmus/ and pack ssp/*.ssp; skips what is up to date.")
+    b.add_argument("--force", action="store_true", help="rebuild even if up to date")
+
+    ru = _sub(subs, "run", "co-simulate an SSP with the ftmanip master",
+              "Co-simulate an SSP (default: the corrected scenario, built if missing) with the ftmanip master "
+              "algorithm and write the results as CSV.")
+    ru.add_argument("ssp", nargs="?", help="the .ssp file (default: ssp/Manipulator_corrected.ssp)")
+    ru.add_argument("--stop-time", type=_positive_float, help="default: the SSP's DefaultExperiment")
+    ru.add_argument("--step", type=_positive_float, help="default: the step recorded in the SSP")
+    ru.add_argument("--output-interval", type=_positive_float, default=1e-3, help="recording interval in s (default 1e-3)")
+    ru.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), default="gauss-seidel")
+    ru.add_argument("--output", default="results/corrected.csv", help="CSV file to write")
+    ru.add_argument("--plot", metavar="DIR", help="also draw the figures into DIR")
+
+    v = _sub(subs, "validate", "validate FMUs and SSPs",
+             "Check FMUs (fmpy validate, fmutool -check, ftmanip's own checks) and SSPs (XSD schemas, "
+             "references); prints one line per finding.")
+    v.add_argument("files", nargs="*", help="default: every fmus/*.fmu and ssp/*.ssp")
+    return p
+
+
+def _write(result, path, plot_dir):
+    from .results import write_csv
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    write_csv(path, result)
+    print(f"wrote {path} ({len(result)} rows)")
+    if plot_dir:
+        from .plot import plot_results
+
+        for f in plot_results(result, plot_dir):
+            print(f"wrote {f}")
+
+
+def cmd_reference(a):
+    from . import metrics, reference, scenarios
+
+    sc = scenarios.get(a.scenario)
+    try:
+        result = reference.simulate(sc, a.stop_time, a.step, a.output_interval, progress=True)
+    except reference.Diverged as exc:
+        _write(exc.result, a.output, a.plot)
+        raise CliError(str(exc)) from None
+    _write(result, a.output, a.plot)
+    s = metrics.summarize(result)
+    print(f"Ta = {s.Ta} s, Tc = {s.Tc} s, Ttol = {s.Ttol} s; max |x - xd| on t >= 8.5 s: "
+          + ", ".join(f"{e:.2e}" for e in s.tracking_max))
+
+
+def cmd_plot(a):
+    from .plot import plot_results
+
+    if not Path(a.csv).is_file():
+        raise CliError(f"{a.csv}: no such file")
+    for f in plot_results(a.csv, a.output):
+        print(f"wrote {f}")
+
+
+def cmd_study(a):
+    from .studies import markdown
+
+    print(markdown(a.name))
+
+
+def cmd_build(a):
+    from .build import build_all
+
+    for path, built in build_all(force=a.force):
+        print(f"{'built' if built else 'up to date'}: {path}")
+
+
+def cmd_run(a):
+    from .master import run_cli
+
+    run_cli(a)
+
+
+def cmd_validate(a):
+    from .build import validate_paths
+
+    findings = validate_paths(a.files)
+    for f in findings:
+        print(f)
+    if findings:
+        raise SystemExit(1)
+
+
+COMMANDS = {"reference": cmd_reference, "plot": cmd_plot, "study": cmd_study, "build": cmd_build,
+            "run": cmd_run, "validate": cmd_validate}
+
+
+def main(argv=None):
+    p = parser()
+    a = p.parse_args(argv)
+    if not a.command:
+        p.print_help()
+        return 2
+    try:
+        COMMANDS[a.command](a)
+    except KeyboardInterrupt:
+        print("ftmanip: interrupted", file=sys.stderr)
+        return 130
+    except CliError as exc:
+        print(f"ftmanip {a.command}: {exc}", file=sys.stderr)
+        return 1
+    except (ValueError, OSError) as exc:
+        print(f"ftmanip {a.command}: {exc}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,72 @@
+"""Convergence times and the targets of the corrected scenario, computed from a result.
+
+"Converged at T" means: the error is at or below the threshold at every recorded sample from T
+to the end of the run, and at least ``hold`` seconds of run remain after T.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .results import vector
+
+# thresholds for the paper's Ta, Tc, Ttol (same as the targets of the corrected scenario)
+THRESHOLDS = {"Ta": 1.0, "Tc": 0.5, "Ttol": 1e-2}
+HOLD = 1.0
+
+
+def errors(result) -> dict:
+    """Per-sample (n, 3) error arrays: tracking, velocity observer, disturbance observer."""
+    return {
+        "tracking": np.abs(vector(result, "plant.x") - vector(result, "trajectory.xd")),
+        "velocity": np.abs(vector(result, "controller.v_hat") - vector(result, "plant.v")),
+        "disturbance": np.abs(vector(result, "controller.taud_hat") - vector(result, "plant.tau_d")),
+    }
+
+
+def converged_time(t, err, threshold, hold=HOLD):
+    """First T after which max_j err <= threshold until the end (None if never, or if fewer
+    than ``hold`` seconds of run follow T)."""
+    e = err.max(axis=1) if err.ndim == 2 else err
+    bad = np.nonzero(~(e <= threshold))[0]
+    if len(bad) == 0:
+        T = float(t[0])
+    elif bad[-1] == len(t) - 1:
+        return None
+    else:
+        T = float(t[bad[-1] + 1])
+    return T if t[-1] - T >= hold else None
+
+
+@dataclass
+class Summary:
+    Ta: float | None
+    Tc: float | None
+    Ttol: float | None
+    tracking_max: list          # max |x - x_d| on [8.5, end] per joint
+    velocity_max: list          # max |v_hat - v| on [5, end]
+    disturbance_mean: list      # mean |taud_hat - tau_d| on [2, end]
+
+    def meets_targets(self) -> bool:
+        return (max(self.tracking_max) <= 1e-2 and max(self.velocity_max) <= 0.5
+                and max(self.disturbance_mean) <= 1.0)
+
+
+def summarize(result) -> Summary:
+    t = result["time"]
+    e = errors(result)
+
+    def window(name, t0, op):
+        m = t >= t0
+        return [float(v) for v in op(e[name][m], axis=0)] if m.any() else [float("nan")] * 3
+
+    return Summary(
+        Ta=converged_time(t, e["disturbance"], THRESHOLDS["Ta"]),
+        Tc=converged_time(t, e["velocity"], THRESHOLDS["Tc"]),
+        Ttol=converged_time(t, e["tracking"], THRESHOLDS["Ttol"]),
+        tracking_max=window("tracking", 8.5, np.max),
+        velocity_max=window("velocity", 5.0, np.max),
+        disturbance_mean=window("disturbance", 2.0, np.mean),
+    )

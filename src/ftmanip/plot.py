@@ -1,0 +1,112 @@
+"""PNG figures of a run, laid out like Chen et al. (IEEE Access 2018), Figs. 3-5.
+
+One column per joint of the P-R-R arm (joint 1 prismatic: m, N; joints 2-3 revolute: rad, N.m),
+one row per quantity. Figures are built with the object API (``matplotlib.figure.Figure``,
+rendered by Agg), so no pyplot state, no screen and no global backend switch are involved.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from ftmanip.results import read_csv, vector
+
+DPI = 120
+FIGSIZE = (10, 7)
+LOG_FLOOR = 1e-16
+UNITS = {  # quantity kind -> unit of joints 1, 2, 3
+    "pos": ("m", "rad", "rad"),
+    "vel": ("m/s", "rad/s", "rad/s"),
+    "force": ("N", "N.m", "N.m"),
+}
+
+
+def _abs_log(a: np.ndarray) -> np.ndarray:
+    """|a| clipped away from zero for a log axis."""
+    return np.maximum(np.abs(a), LOG_FLOOR)
+
+
+def _joint_figure(path: Path, t: np.ndarray, title: str, rows) -> Path:
+    """Save a figure with one column per joint and one row per entry of ``rows``.
+
+    Each row is ``(ylabel, kind, curves, log)``: ``kind`` is a key of ``UNITS``, ``curves`` a list
+    of ``(data (n, 3), label, plot kwargs)``, ``log`` a log-scale y axis.
+    """
+    fig = Figure(figsize=FIGSIZE, dpi=DPI)
+    axes = fig.subplots(len(rows), 3, sharex=True, squeeze=False)
+    for r, (ylabel, kind, curves, log) in enumerate(rows):
+        for j in range(3):
+            ax = axes[r, j]
+            for data, label, kw in curves:
+                ax.plot(t, data[:, j], label=label, **kw)
+            if log:
+                ax.set_yscale("log")
+            ax.set_ylabel(f"{ylabel} [{UNITS[kind][j]}]")
+            ax.grid(True, which="major", alpha=0.3)
+            if r == 0:
+                ax.set_title(f"joint {j + 1} ({'prismatic' if j == 0 else 'revolute'})")
+            if r == len(rows) - 1:
+                ax.set_xlabel("time [s]")
+        if len(curves) > 1:
+            axes[r, 0].legend(fontsize="small", loc="best")
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=DPI)
+    fig.clear()  # drop the artists now; the Figure is not registered anywhere else
+    return path
+
+
+def plot_results(csv_or_result, out_dir, prefix: str = "", limits: dict | None = None) -> list[Path]:
+    """Write fig3_velocity, fig4_disturbance, fig5_tracking, tracking_error and commands PNGs.
+
+    ``csv_or_result``: a results CSV path or a structured array with a ``time`` field and the
+    columns of ``ftmanip.results.COLUMNS``. ``limits``: optional ``{'u_upper': [3], 'u_lower': [3]}``
+    (magnitudes), drawn as dashed lines at +u_upper and -u_lower on the command figure.
+    Returns the written paths.
+    """
+    if isinstance(csv_or_result, (str, os.PathLike)):
+        res = read_csv(csv_or_result)
+    else:
+        res = np.asarray(csv_or_result)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    t = np.asarray(res["time"], dtype=float)
+    V = lambda name: vector(res, name)  # noqa: E731
+    x, xd, v, v_hat = V("plant.x"), V("trajectory.xd"), V("plant.v"), V("controller.v_hat")
+    tau_d, taud_hat, u, tau = V("plant.tau_d"), V("controller.taud_hat"), V("controller.u"), V("controller.tau")
+
+    est = {"color": "C1", "ls": "--"}   # estimates / references: dashed orange
+    true = {"color": "C0"}
+    cmd_curves = [(tau, r"$\tau$ (before saturation)", {"color": "C0", "alpha": 0.35}),
+                  (u, "$u$", {"color": "C0"})]
+    if limits is not None:
+        n = len(t)
+        cmd_curves += [
+            (np.broadcast_to(np.asarray(limits["u_upper"], float), (n, 3)), "$+u_{upper}$",
+             {"color": "k", "ls": "--", "lw": 0.8}),
+            (np.broadcast_to(-np.asarray(limits["u_lower"], float), (n, 3)), "$-u_{lower}$",
+             {"color": "0.4", "ls": "--", "lw": 0.8}),
+        ]
+
+    figures = {
+        "fig3_velocity": ("Velocity estimation (Fig. 3)", [
+            ("velocity", "vel", [(v, "$v$", true), (v_hat, r"$\hat v$", est)], False),
+            (r"$|\hat v - v|$", "vel", [(_abs_log(v_hat - v), None, true)], True),
+        ]),
+        "fig4_disturbance": ("Disturbance estimation (Fig. 4)", [
+            ("disturbance", "force", [(tau_d, r"$\tau_d$", true), (taud_hat, r"$\hat\tau_d$", est)], False),
+        ]),
+        "fig5_tracking": ("Trajectory tracking (Fig. 5)", [
+            ("position", "pos", [(x, "$x$", true), (xd, "$x_d$", est)], False),
+        ]),
+        "tracking_error": ("Tracking error", [
+            (r"$|x - x_d|$", "pos", [(_abs_log(x - xd), None, true)], True),
+        ]),
+        "commands": ("Control commands", [("command", "force", cmd_curves, False)]),
+    }
+    return [_joint_figure(out / f"{prefix}{name}.png", t, title, rows)
+            for name, (title, rows) in figures.items()]
