@@ -180,13 +180,14 @@ def test_max_step_limits_the_substep():
 
 
 # --- inputs ----------------------------------------------------------------------------------
-def test_tau_ext_adds_to_u():
+def test_tau_ext_acts_as_disturbance():
+    """tau_ext adds to tau_d of (1): the same as reducing u by tau_ext."""
     u, ext = [35.0, 0.4, -0.3], [1.5, -0.2, 0.05]
     a, b, c = Plant(), Plant(), Plant()
     for k in range(50):
         t = k * H
         a.step(t, H, u, ext)
-        b.step(t, H, [u[i] + ext[i] for i in range(3)])
+        b.step(t, H, [u[i] - ext[i] for i in range(3)])
         c.step(t, H, u)
     assert a.y == b.y
     assert np.abs(np.array(a.y) - np.array(c.y)).max() > 1e-4  # tau_ext is not ignored
@@ -204,8 +205,6 @@ def test_plant_acceleration_is_model_forward_dynamics():
     np.testing.assert_allclose(dy[:3], plant.v, rtol=0, atol=0)
 
 
-@pytest.mark.xfail(strict=True, reason="plant.py: step() applies tau_ext as +u (i.e. as -tau_d) "
-                   "but Plant.tau_d(t, tau_ext) reports dist + tau_ext as the disturbance acting")
 def test_tau_d_report_consistent_with_tau_ext_in_step():
     plant = Plant()
     u, ext, t = [33.0, 0.7, -0.4], [1.0, 0.5, -0.25], 0.0

@@ -194,8 +194,7 @@ class FiniteTimeController:
             self.dobs.z = [vh0[j] - vd[j] + P.omega0[j] for j in range(3)]
             if self._implicit:
                 self.dobs.z = [self.dobs.z[j] + vd[j] for j in range(3)]  # zeta = z + v_d
-            self.x_hold = list(x)
-            self.started = True
+            self.x_hold = list(x)  # committed by advance(): output() may be called again at t_0
         self.vobs.correct(x)                                      # implicit: uses x_k
         vh = self.vobs.v_hat
 
@@ -279,6 +278,7 @@ class FiniteTimeController:
             rf[j] += k2 * e
         u, tau = self.u, self.tau
         self.delta_u = [u[0] - tau[0], u[1] - tau[1], u[2] - tau[2]]
+        self.started = True
         self._cache = None
 
     def _bounds(self, x3, p, v3):

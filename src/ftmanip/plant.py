@@ -120,9 +120,9 @@ class Plant:
         used (not an accumulated one) so that every master sees the same disturbance times."""
         n = max(1, math.ceil(h / self.params.max_step - 1e-9))
         dt = h / n
-        u1 = u[0] + tau_ext[0]
-        u2 = u[1] + tau_ext[1]
-        u3 = u[2] + tau_ext[2]
+        u1 = u[0] - tau_ext[0]  # tau_ext adds to tau_d of (1)
+        u2 = u[1] - tau_ext[1]
+        u3 = u[2] - tau_ext[2]
         rhs = self._rhs
         y = self.y
         t0 = t

@@ -41,7 +41,7 @@ from pythonfmu import Fmi2Slave
 from pythonfmu import Boolean as _PBoolean, Integer as _PInteger, Real as _PReal, String as _PString
 from pythonfmu.enums import Fmi2Status
 
-__all__ = ["Var", "vec", "vec3", "FtSlave", "StepFailed", "check_range", "UNITS", "Fmi2Status"]
+__all__ = ["Var", "vec", "vec3", "joints", "JOINT_UNITS", "FtSlave", "StepFailed", "check_range", "UNITS", "Fmi2Status"]
 
 _ISFINITE = math.isfinite
 
@@ -148,6 +148,27 @@ def vec(name: str, n: int, causality: str = "local", *, start: Any = None, descr
 def vec3(name: str, causality: str = "local", **kw) -> List[Var]:
     """``name[1..3]`` in one line."""
     return vec(name, 3, causality, **kw)
+
+
+# units of the three joints (joint 1 prismatic, joints 2-3 revolute), by quantity
+JOINT_UNITS = {
+    "position": ("m", "rad", "rad"),
+    "velocity": ("m/s", "rad/s", "rad/s"),
+    "acceleration": ("m/s2", "rad/s2", "rad/s2"),
+    "force": ("N", "N.m", "N.m"),
+    "stiffness": ("N/m", "N.m/rad", "N.m/rad"),
+    "damping": ("N.s/m", "N.m.s/rad", "N.m.s/rad"),
+    "none": (None, None, None),
+}
+
+
+def joints(name: str, causality: str, quantity: str, *, start: Any = None,
+           description: Optional[str] = None, **kw) -> List[Var]:
+    """``name[1..3]`` with the unit of ``quantity`` for each joint (JOINT_UNITS)."""
+    starts = list(start) if isinstance(start, (list, tuple)) else [start] * 3
+    return [Var(f"{name}[{i}]", causality, start=starts[i - 1], unit=JOINT_UNITS[quantity][i - 1],
+                description=description.format(i=i) if description else None, **kw)
+            for i in (1, 2, 3)]
 
 
 def pairwise(outputs: str, inputs: str, n: int) -> Dict[str, List[str]]:
@@ -414,7 +435,7 @@ class FtSlave(Fmi2Slave):
         except Exception:  # noqa: BLE001
             return self._fail(f"doStep at t={current_time!r} failed:\n{traceback.format_exc()}")
         self._time = current_time + step_size
-        self._dirty = False
+        self._dirty = self._has_ft  # feedthrough outputs follow the inputs at the new time
         s = sum(self._out_get(v))
         if s - s != 0.0:
             bad = self._first_nonfinite(self._spec.real_checked)

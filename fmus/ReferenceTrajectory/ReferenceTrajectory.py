@@ -1,0 +1,43 @@
+"""ReferenceTrajectory: x_d = amplitude sin(omega t + phase) + offset per joint, with exact v_d and a_d
+(Section V of Chen et al. (2018): x_d = [sin 8t, cos 8t, 0.5 cos 8t]).  The model is
+ftmanip.trajectory; this file only declares the interface."""
+
+from pythonfmu import DefaultExperiment
+
+from ftmanip.fmi.slave import FtSlave, Var, joints
+from ftmanip.trajectory import Trajectory, TrajectoryParams
+
+_T = TrajectoryParams()
+
+
+class ReferenceTrajectory(FtSlave):
+    description = "Sinusoidal joint reference x_d, v_d, a_d (Chen et al., IEEE Access 2018, Section V)"
+    author = "ftmanip"
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=1e-3)
+    VARIABLES = [
+        *joints("xd", "output", "position", description="reference position of joint {i}"),
+        *joints("vd", "output", "velocity", description="reference velocity of joint {i}"),
+        *joints("ad", "output", "acceleration", description="reference acceleration of joint {i}"),
+        *joints("amplitude", "parameter", "position", start=_T.amplitude, description="amplitude of joint {i}"),
+        *[Var(f"omega[{j}]", "parameter", start=_T.omega[j - 1], unit="rad/s", min=0.0,
+              description=f"angular frequency of joint {j}") for j in (1, 2, 3)],
+        *[Var(f"phase[{j}]", "parameter", start=_T.phase[j - 1], unit="rad",
+              description=f"phase of joint {j}") for j in (1, 2, 3)],
+        *joints("offset", "parameter", "position", start=_T.offset, description="offset of joint {i}"),
+    ]
+
+    def setup(self):
+        g = self.get
+        self.traj = Trajectory(TrajectoryParams(*[[g(f"{n}[{j}]") for j in (1, 2, 3)]
+                                                  for n in ("amplitude", "omega", "phase", "offset")]))
+        self.i_out = self.VR.xd + self.VR.vd + self.VR.ad
+        self._publish(self._time)
+
+    def _publish(self, t):
+        xd, vd, ad = self.traj.evaluate(t)
+        v = self.values
+        for i, q in zip(self.i_out, xd + vd + ad):
+            v[i] = q
+
+    def step(self, t, h):
+        self._publish(t + h)
