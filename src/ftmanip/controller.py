@@ -68,7 +68,7 @@ class ControllerParams:
     sigma3: float = 1.5
     xi: float = 0.8
     kappa: float = 25.0
-    sto_L: tuple = (10.0, 500.0, 1000.0)
+    sto_L: tuple = (100.0, 1000.0, 2000.0)
     # E4, E5 switches (paper: as printed)
     per_joint_bounds: bool = False
     filtered_tau_s: bool = False

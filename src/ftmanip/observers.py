@@ -182,22 +182,17 @@ def implicit_sgn_step(b, k_lin, k_pow, c, k_sgn):
     a1 = 1.0 + k_lin
     if k_pow == 0.0:
         return _copysign(R / a1, b), sgn(b)
-    lo, hi = 0.0, R / a1
-    r = hi
-    for _ in range(60):
-        g = a1 * r + k_pow * r ** c - R
-        if g > 0.0:
-            hi = r
-        else:
-            lo = r
-        r_new = r - g / (a1 + k_pow * c * r ** (c - 1.0)) if r > 0.0 else 0.5 * (lo + hi)
-        if not lo < r_new < hi:
-            r_new = 0.5 * (lo + hi)
-        if abs(r_new - r) <= 1e-15 * hi:
-            r = r_new
+    # in rho = r^c: g(rho) = a1 rho^(1/c) + k_pow rho - R is increasing and convex, so Newton
+    # from an upper bound of the root decreases monotonically onto it
+    e = 1.0 / c
+    rho = min(R / k_pow, (R / a1) ** c)
+    for _ in range(100):
+        g = a1 * rho ** e + k_pow * rho - R
+        step = g / (a1 * e * rho ** (e - 1.0) + k_pow)
+        if step <= 1e-16 * rho:
             break
-        r = r_new
-    return _copysign(r, b), sgn(b)
+        rho -= step
+    return _copysign(rho ** e, b), sgn(b)
 
 
 class ImplicitSuperTwistingObserver(_State):

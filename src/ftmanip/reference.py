@@ -85,11 +85,14 @@ def simulate(scenario: Scenario, stop_time: float | None = None, step: float | N
     try:
         for k in range(n_steps + 1):
             t = k * h
+            # an FMU knows t_k as t_{k-1} + h (the end of its last doStep), not k h: use the
+            # same float so that the co-simulation reproduces this loop bit for bit
+            tf = t if k == 0 else (k - 1) * h + h
             x = plant.y[0:3]
-            xd, vd, ad = traj.evaluate(t)
-            u = ctrl.output(t, x, xd, vd, ad)
+            xd, vd, ad = traj.evaluate(tf)
+            u = ctrl.output(tf, x, xd, vd, ad)
             if k % every == 0:
-                rec.record(t, x + plant.y[3:6] + plant.tau_d(t) + xd + vd + ad + u + ctrl.tau
+                rec.record(t, x + plant.y[3:6] + plant.tau_d(tf) + xd + vd + ad + u + ctrl.tau
                            + ctrl.x_hat + ctrl.v_hat + ctrl.taud_hat + ctrl.s + ctrl.omega)
                 bar(t)
             if k == n_steps:

@@ -35,8 +35,9 @@ CORRECTED = Scenario(
     "corrected",
     controller=ControllerParams(
         velocity_observer="super-twisting",
-        filtered_tau_s=False,
         discretization="implicit",
+        filtered_tau_s=True,
+        filter_time=0.005,
         delta_u_feedback=False,
         t_switch=0.25,
         u_upper=(JOINT1_U_UPPER, 80.0, 80.0),
@@ -46,7 +47,8 @@ CORRECTED = Scenario(
         ("E1", "C[3,2] = +l2 l3 m3 sin(x3)/2 (Lagrangian of (4)); in the plant and the controller's model"),
         ("E2", "velocity observer: super-twisting (Davila, Fridman, Levant 2005) instead of (14)"),
         ("E3", f"joint 1 limits u_upper = {JOINT1_U_UPPER:g} N, u_lower = {JOINT1_U_LOWER:g} N (joints 2, 3 keep 80/60 N.m)"),
-        ("E4", "implicit (backward) Euler discretisation of every sliding-mode term: no chattering, phi_hat usable in tau_s unfiltered"),
+        ("E4", "implicit (backward) Euler discretisation of every sliding-mode term (no chattering), and the "
+               "disturbance estimate in tau_s through a 5 ms type-2 filter (robust to a one-step command delay)"),
         ("E5", "no -Delta_u feedback in (12): tau is the unsaturated law, u = sat(tau)"),
         ("E7", "switch time of (16) t_switch = 0.25 s, after the super-twisting observer has converged"),
     ),

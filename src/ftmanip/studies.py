@@ -78,8 +78,9 @@ ABLATIONS = {
     "E2": ("velocity observer (14) as printed", dict(velocity_observer="paper")),
     "E3": ("joint-1 limits 80/60 N as printed", dict(u_upper=(80.0, 80.0, 80.0), u_lower=(60.0, 60.0, 60.0))),
     "E4a": ("global bound beta0 lambda_max(M^-1) for every joint", dict(per_joint_bounds=False)),
-    "E4b": ("explicit Euler sliding-mode terms, raw phi_hat in tau_s", dict(discretization="explicit")),
-    "E4c": ("explicit Euler, filtered phi_hat in tau_s", dict(discretization="explicit", filtered_tau_s=True)),
+    "E4b": ("explicit Euler sliding-mode terms, raw phi_hat in tau_s", dict(discretization="explicit", filtered_tau_s=False)),
+    "E4c": ("explicit Euler sliding-mode terms, filtered phi_hat in tau_s", dict(discretization="explicit")),
+    "E4d": ("raw (unfiltered) phi_hat in tau_s", dict(filtered_tau_s=False)),
     "E5": ("-Delta_u of (12) fed back (previous sample)", dict(delta_u_feedback=True)),
     "E7": ("switch (16) at the paper's Tc = 4.2 s", dict(t_switch=4.2)),
 }

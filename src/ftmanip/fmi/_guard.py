@@ -12,18 +12,21 @@ FTMANIP_BUILD_ID_FILE = "_fmu_build_id.txt"   # written into the bundled package
 FTMANIP_BUILD_ENV = "FTMANIP_FMU_BUILDING"     # set by the builder while pythonfmu imports the script
 
 
+# The part of ftmanip an FMU runs (bundled and hashed); editing anything else (the master, the
+# CLI, the studies) leaves the FMUs current.
+FTMANIP_RUNTIME_FILES = (
+    "__init__.py", "validation.py", "dynamics.py", "plant.py", "trajectory.py", "observers.py",
+    "controller.py", "fmi/__init__.py", "fmi/slave.py", "fmi/_guard.py",
+)
+
+
 def ftmanip_source_hash(pkg_dir):
-    """sha256 over the package files (relative path + bytes), without caches and the id file."""
+    """sha256 over the runtime files (relative path + bytes)."""
     h = _ft_hashlib.sha256()
-    files = []
-    for root, dirs, names in _ft_os.walk(pkg_dir):
-        dirs[:] = sorted(d for d in dirs if d != "__pycache__" and not d.startswith("."))
-        for n in names:
-            if n.endswith((".pyc", ".pyo")) or n == FTMANIP_BUILD_ID_FILE or n.startswith("."):
-                continue
-            files.append(_ft_os.path.join(root, n))
-    for f in sorted(files, key=lambda p: _ft_os.path.relpath(p, pkg_dir).replace(_ft_os.sep, "/")):
-        rel = _ft_os.path.relpath(f, pkg_dir).replace(_ft_os.sep, "/")
+    for rel in FTMANIP_RUNTIME_FILES:
+        f = _ft_os.path.join(pkg_dir, *rel.split("/"))
+        if not _ft_os.path.isfile(f):
+            continue
         h.update(rel.encode() + b"\0")
         with open(f, "rb") as fh:
             h.update(fh.read())

@@ -387,12 +387,12 @@ class FtSlave(Fmi2Slave):
                 return
             spec = self._spec
             v = self.values
+            self.setup()  # the model's own checks first: they state the exact allowed range
             for i in spec.parameters:
                 r = spec.rows[i]
                 if r.min is not None or r.max is not None:
                     check_range(r.name, v[i], -math.inf if r.min is None else r.min,
                                 math.inf if r.max is None else r.max)
-            self.setup()
             self._dirty = self._has_ft
             bad = self._first_nonfinite(self._spec.real_checked)
             if bad is not None:

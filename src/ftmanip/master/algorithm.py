@@ -1,0 +1,216 @@
+"""The stepping algorithm: fixed communication step, Gauss-Seidel (from the FMUs' declared direct
+feedthrough) or Jacobi, over FMI 2.0 co-simulation slaves loaded with fmpy.
+
+Per communication point t_k (Gauss-Seidel): in dependency order, every component gets the inputs
+whose sources are already at t_k and its outputs are read (the controller's u(t_k) is computed from
+x(t_k)); then the remaining inputs are set (the plant's u(t_k)) and every component steps over
+[t_k, t_k + h].  Jacobi: all outputs are read, all inputs set, all step (one-step delay through
+direct feedthrough).
+
+The hot path calls fmpy's loaded ctypes functions directly with value-reference and value arrays
+built once, and checks the status itself (fmpy's wrappers allocate arrays on every call).
+"""
+
+from __future__ import annotations
+
+import ctypes
+from ctypes import byref
+
+from .system import Component, System
+
+GAUSS_SEIDEL = "gauss-seidel"
+JACOBI = "jacobi"
+ALGORITHMS = (GAUSS_SEIDEL, JACOBI)
+_STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
+
+
+class FMUError(Exception):
+    """An FMU call failed; the message names the time, the component, the call and its log."""
+
+    def __init__(self, component: str, call: str, status: int, t: float | None, log):
+        label = _STATUS[status] if 0 <= status < len(_STATUS) else str(status)
+        when = "" if t is None else f" at t = {t:.6g} s"
+        last = f": {log[-1]}" if log else ""
+        super().__init__(f"{component}: {call}{when} returned {label}{last}")
+        self.component, self.call, self.status, self.t, self.log = component, call, status, t, list(log)
+
+
+class Slave:
+    """One instantiated FMU with pre-built arrays for its outputs and connected inputs."""
+
+    def __init__(self, comp: Component, logging_on: bool = True):
+        from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
+        from fmpy.fmi2 import fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE
+        from fmpy.fmi1 import calloc, free
+
+        self.name = comp.name
+        self.comp = comp
+        self.log: list[str] = []
+        md = comp.model_description
+        self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=str(comp.unzip_dir),
+                             modelIdentifier=md.coSimulation.modelIdentifier, instanceName=comp.name)
+
+        def logger(env, instance, status, category, message):
+            self.log.append(f"[{_STATUS[status] if 0 <= status < 6 else status}] {message.decode('utf-8', 'replace')}")
+
+        cb = fmi2CallbackFunctions()
+        cb.logger = fmi2CallbackLoggerTYPE(logger)
+        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        try:
+            from fmpy.logging import addLoggerProxy
+
+            addLoggerProxy(byref(cb))
+        except Exception:  # noqa: BLE001 - messages then come unformatted
+            pass
+        self._callbacks = (cb, logger)  # keep alive
+        try:
+            self.fmu.instantiate(callbacks=cb, loggingOn=logging_on)
+        except Exception:
+            raise FMUError(self.name, "fmi2Instantiate", 4, None, self.log) from None
+        f = self.fmu._functions
+        self._c = self.fmu.component
+        self._doStep = f["fmi2DoStep"]
+        self._getReal = f["fmi2GetReal"]
+        self._setReal = f["fmi2SetReal"]
+        # outputs: all Real outputs, read with one call
+        self.outputs = [v.name for v in comp.outputs if v.type == "Real"]
+        self.out_vr = (ctypes.c_uint * len(self.outputs))(*[comp.variables[n].vr for n in self.outputs])
+        self.out = (ctypes.c_double * len(self.outputs))()
+        self.out_index = {n: i for i, n in enumerate(self.outputs)}
+        self.t = 0.0
+
+    def check(self, status, call, t=None):
+        if status > 1:
+            raise FMUError(self.name, call, status, t, self.log)
+
+    def call(self, name, *args, t=None):
+        """Call an fmi2 function through its loaded ctypes pointer; FMUError above warning."""
+        self.check(self.fmu._functions[name](self._c, *args), name, t)
+
+    def initialize(self, start_time: float, stop_time: float | None):
+        self.call("fmi2SetupExperiment", 0, 0.0, start_time, stop_time is not None,
+                  0.0 if stop_time is None else stop_time)
+        self._set_parameters()
+        self.call("fmi2EnterInitializationMode")
+        self.call("fmi2ExitInitializationMode")
+        self.t = start_time
+
+    def _set_parameters(self):
+        from fmpy.fmi2 import fmi2Boolean, fmi2Integer, fmi2Real
+
+        by_type = {"Real": ([], []), "Integer": ([], []), "Boolean": ([], [])}
+        for name, (typ, value) in self.comp.parameters.items():
+            vrs, vals = by_type[typ]
+            vrs.append(self.comp.variables[name].vr)
+            vals.append(value)
+        for typ, ctype in (("Real", fmi2Real), ("Integer", fmi2Integer), ("Boolean", fmi2Boolean)):
+            vrs, vals = by_type[typ]
+            if vrs:
+                self.call(f"fmi2Set{typ}", (ctypes.c_uint * len(vrs))(*vrs), len(vrs), (ctype * len(vrs))(*vals))
+
+    def read(self, t):
+        self.check(self._getReal(self._c, self.out_vr, len(self.out), self.out), "fmi2GetReal", t)
+
+    def inputs(self, names):
+        """(vr array, value array) for setting ``names`` with one call."""
+        vr = (ctypes.c_uint * len(names))(*[self.comp.variables[n].vr for n in names])
+        return vr, (ctypes.c_double * len(names))()
+
+    def write(self, vr, values, t):
+        self.check(self._setReal(self._c, vr, len(vr), values), "fmi2SetReal", t)
+
+    def do_step(self, t, h):
+        self.check(self._doStep(self._c, t, h, 1), "fmi2DoStep", t)
+
+    def free(self):
+        fmu = self.fmu
+        try:
+            fmu.fmi2Terminate(self._c)
+        except Exception:  # noqa: BLE001 - already in error; still free
+            pass
+        try:
+            fmu.freeInstance()
+        except Exception:  # noqa: BLE001
+            pass
+
+
+class _InputGroup:
+    """Inputs of one component set together: copies from source output arrays, then one call."""
+
+    __slots__ = ("slave", "vr", "values", "copies")
+
+    def __init__(self, slave: Slave, conns, slaves):
+        self.slave = slave
+        self.vr, self.values = slave.inputs([c.dst_var for c in conns])
+        self.copies = tuple((slaves[c.src].out, slaves[c.src].out_index[c.src_var]) for c in conns)
+
+    def apply(self, t):
+        vals = self.values
+        for i, (src, j) in enumerate(self.copies):
+            vals[i] = src[j]
+        self.slave.write(self.vr, vals, t)
+
+
+def dependency_order(system: System) -> list[str]:
+    """Components ordered so that every direct-feedthrough input's source comes first (Kahn's
+    algorithm, stable in SSD order).  Raises ValueError on an algebraic loop."""
+    names = list(system.components)
+    edges = {n: set() for n in names}
+    indeg = {n: 0 for n in names}
+    for c in system.connections:
+        ft = system.components[c.dst].feedthrough
+        direct = any(deps is None or c.dst_var in deps for deps in ft.values())
+        if direct and c.dst not in edges[c.src] and c.src != c.dst:
+            edges[c.src].add(c.dst)
+            indeg[c.dst] += 1
+    order = []
+    ready = [n for n in names if indeg[n] == 0]
+    while ready:
+        n = ready.pop(0)
+        order.append(n)
+        for m in sorted(edges[n], key=names.index):
+            indeg[m] -= 1
+            if indeg[m] == 0:
+                ready.append(m)
+    if len(order) != len(names):
+        loop = [n for n in names if n not in order]
+        raise ValueError(f"algebraic loop through direct feedthrough between {', '.join(loop)}")
+    return order
+
+
+class FixedStepAlgorithm:
+    """Fixed-step master algorithm over the slaves of a system."""
+
+    def __init__(self, system: System, slaves: dict, algorithm: str = GAUSS_SEIDEL):
+        if algorithm not in ALGORITHMS:
+            raise ValueError(f"algorithm = {algorithm!r} is not allowed: must be one of {', '.join(ALGORITHMS)}")
+        self.algorithm = algorithm
+        self.slaves = slaves
+        self.order = dependency_order(system) if algorithm == GAUSS_SEIDEL else list(system.components)
+        pos = {n: i for i, n in enumerate(self.order)}
+        self.early, self.late = [], []   # (per component in order) input groups
+        for name in self.order:
+            conns = [c for c in system.connections if c.dst == name]
+            if algorithm == GAUSS_SEIDEL:
+                e = [c for c in conns if pos[c.src] < pos[name]]
+                l_ = [c for c in conns if pos[c.src] >= pos[name]]
+            else:
+                e, l_ = [], conns
+            self.early.append(_InputGroup(slaves[name], e, slaves) if e else None)
+            self.late.append(_InputGroup(slaves[name], l_, slaves) if l_ else None)
+        self._ordered = [slaves[n] for n in self.order]
+        self._late = [g for g in self.late if g is not None]
+
+    def communicate(self, t):
+        """Make every output and input consistent at t (read outputs, set inputs)."""
+        for slave, group in zip(self._ordered, self.early):
+            if group is not None:
+                group.apply(t)
+            slave.read(t)
+        for group in self._late:
+            group.apply(t)
+
+    def step(self, t, h):
+        for slave in self._ordered:
+            slave.do_step(t, h)

@@ -1,0 +1,305 @@
+"""The SSP 1.0 system of the closed loop (trajectory -> controller <-> plant), one per scenario.
+
+Layout (sources committed, archives built by ``ftmanip build``, not committed)::
+
+    ssp/Manipulator_<scenario>/SystemStructure.ssd
+    ssp/Manipulator_<scenario>/resources/{plant,controller,trajectory}.ssv
+    ssp/Manipulator_<scenario>.ssp      zip: the above + resources/<Name>.fmu from fmus/
+
+The sources are generated from ftmanip.scenarios (the one source of truth) by :func:`write_sources`
+(``python -m ftmanip.ssp``); :func:`build_ssps` refuses to pack stale sources and rebuilds an archive
+when the sha256 of its inputs (stored in the zip comment) changes.
+
+Conventions that the masters (libcosim, ecos, fmpy, ftmanip.master) need: the literal prefixes
+ssd/ssc/ssv/osp; the step in the OSP FixedStepAlgorithm annotation; every SSV named ``default``;
+only connected connectors declared; no system-level connectors.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import posixpath
+import tempfile
+import zipfile
+from functools import lru_cache
+from pathlib import Path
+from xml.sax.saxutils import quoteattr
+
+from .build import FMU_DIR, SSP_DIR
+from .controller import DISCRETIZATIONS, VELOCITY_OBSERVERS
+from .scenarios import SCENARIOS
+
+SSD = "SystemStructure.ssd"
+FMUS = {"plant": "Manipulator3DOF", "controller": "FiniteTimeController", "trajectory": "ReferenceTrajectory"}
+CHOICES = {"velocity_observer": VELOCITY_OBSERVERS, "discretization": DISCRETIZATIONS}
+# (start component, variable, end component) for j = 1..3, same variable name on both ends
+WIRING = [("trajectory", "xd", "controller"), ("trajectory", "vd", "controller"),
+          ("trajectory", "ad", "controller"), ("plant", "x", "controller"), ("controller", "u", "plant")]
+CONNECTIONS = [(a, f"{v}[{j}]", b, f"{v}[{j}]") for a, v, b in WIRING for j in (1, 2, 3)]
+_COMMENT = b"ftmanip-ssp inputs sha256="
+
+NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+      "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+      "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
+      "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations"}
+
+
+# --- parameters --------------------------------------------------------------------------------
+
+def _flatten(params) -> dict:
+    """Dataclass fields -> FMU variable names: nested dataclasses inline, vectors -> name[1..3],
+    choices -> Integer index, bool -> Boolean, anything else -> Real."""
+    out = {}
+    for f in dataclasses.fields(params):
+        v = getattr(params, f.name)
+        if dataclasses.is_dataclass(v):
+            out.update(_flatten(v))
+        elif isinstance(v, (tuple, list)):
+            out.update({f"{f.name}[{j}]": float(x) for j, x in enumerate(v, 1)})
+        elif f.name in CHOICES:
+            out[f.name] = CHOICES[f.name].index(v)
+        elif isinstance(v, bool):
+            out[f.name] = v
+        else:
+            out[f.name] = float(v)
+    return out
+
+
+def scenario_parameters(scenario) -> dict[str, dict[str, object]]:
+    """{component: {FMU variable: value}}: every parameter of the three FMUs for ``scenario``."""
+    return {"plant": _flatten(scenario.plant), "controller": _flatten(scenario.controller),
+            "trajectory": _flatten(scenario.trajectory)}
+
+
+# --- sources -----------------------------------------------------------------------------------
+
+def ssp_name(scenario) -> str:
+    return f"Manipulator_{scenario.name}"
+
+
+def _ssv(params: dict) -> str:
+    def value(v):
+        if isinstance(v, bool):
+            return f'<ssv:Boolean value="{str(v).lower()}"/>'
+        if isinstance(v, int):
+            return f'<ssv:Integer value="{v}"/>'
+        return f'<ssv:Real value="{v!r}"/>'
+
+    rows = "".join(f"    <ssv:Parameter name={quoteattr(k)}>{value(v)}</ssv:Parameter>\n" for k, v in params.items())
+    return ('<?xml version="1.0" encoding="UTF-8"?>\n'
+            f'<ssv:ParameterSet version="1.0" name="default" xmlns:ssv="{NS["ssv"]}">\n'
+            f"  <ssv:Parameters>\n{rows}  </ssv:Parameters>\n</ssv:ParameterSet>\n")
+
+
+def _ssd(scenario) -> str:
+    kinds = {}  # component -> [(connector, kind)], in connection order
+    for a, ca, b, cb in CONNECTIONS:
+        kinds.setdefault(a, []).append((ca, "output"))
+        kinds.setdefault(b, []).append((cb, "input"))
+    comps = ""
+    for comp, fmu in FMUS.items():
+        conns = "".join(f'          <ssd:Connector name={quoteattr(n)} kind="{k}"><ssc:Real/></ssd:Connector>\n'
+                        for n, k in sorted(kinds[comp], key=lambda nk: (nk[1], nk[0])))
+        comps += (f'      <ssd:Component name="{comp}" source="resources/{fmu}.fmu" type="application/x-fmu-sharedlibrary">\n'
+                  f"        <ssd:Connectors>\n{conns}        </ssd:Connectors>\n"
+                  f'        <ssd:ParameterBindings>\n          <ssd:ParameterBinding source="resources/{comp}.ssv"/>\n'
+                  f"        </ssd:ParameterBindings>\n      </ssd:Component>\n")
+    cons = "".join(f'      <ssd:Connection startElement="{a}" startConnector={quoteattr(ca)} '
+                   f'endElement="{b}" endConnector={quoteattr(cb)}/>\n' for a, ca, b, cb in CONNECTIONS)
+    xmlns = "".join(f'\n    xmlns:{p}="{u}"' for p, u in NS.items())
+    return ('<?xml version="1.0" encoding="UTF-8"?>\n'
+            f'<ssd:SystemStructureDescription version="1.0" name="{ssp_name(scenario)}"{xmlns}>\n'
+            f'  <ssd:System name="Manipulator" description={quoteattr(_description(scenario))}>\n'
+            f"    <ssd:Elements>\n{comps}    </ssd:Elements>\n"
+            f"    <ssd:Connections>\n{cons}    </ssd:Connections>\n  </ssd:System>\n"
+            f'  <ssd:DefaultExperiment startTime="0.0" stopTime="{float(scenario.stop_time)!r}">\n'
+            '    <ssd:Annotations>\n      <ssc:Annotation type="com.opensimulationplatform">\n'
+            f'        <osp:Algorithm><osp:FixedStepAlgorithm baseStepSize="{float(scenario.step)!r}"/></osp:Algorithm>\n'
+            "      </ssc:Annotation>\n    </ssd:Annotations>\n  </ssd:DefaultExperiment>\n"
+            "</ssd:SystemStructureDescription>\n")
+
+
+def _description(scenario) -> str:
+    return (f"3-DOF P-R-R manipulator with the finite-time sliding-mode controller (Chen et al. 2018), "
+            f"scenario {scenario.name!r} of ftmanip.scenarios (generated by ftmanip.ssp.write_sources)")
+
+
+def sources() -> dict[str, bytes]:
+    """{path relative to ssp/: content} of every committed source, generated now."""
+    out = {}
+    for sc in SCENARIOS.values():
+        d = ssp_name(sc)
+        out[f"{d}/{SSD}"] = _ssd(sc).encode()
+        for comp, params in scenario_parameters(sc).items():
+            out[f"{d}/resources/{comp}.ssv"] = _ssv(params).encode()
+    return out
+
+
+def write_sources(dest=SSP_DIR) -> list[Path]:
+    """Write the SSD/SSV sources under ``dest`` (default: the checkout's ssp/); returns the paths."""
+    paths = []
+    for rel, data in sources().items():
+        p = Path(dest) / rel
+        p.parent.mkdir(parents=True, exist_ok=True)
+        p.write_bytes(data)
+        paths.append(p)
+    return paths
+
+
+# --- archives ----------------------------------------------------------------------------------
+
+def _stored_digest(path: Path):
+    try:
+        with zipfile.ZipFile(path) as z:
+            c = z.comment
+    except (OSError, zipfile.BadZipFile):
+        return None
+    return c[len(_COMMENT):].decode() if c.startswith(_COMMENT) else None
+
+
+def build_ssps(force: bool = False):
+    """Yield (path, built) for ssp/Manipulator_<scenario>.ssp; rebuilds when the SSD, an SSV or an
+    FMU changed (sha256 of all inputs kept in the zip comment)."""
+    stale = [rel for rel, data in sources().items()
+             if not (SSP_DIR / rel).is_file() or (SSP_DIR / rel).read_bytes() != data]
+    if stale:
+        raise ValueError(f"ssp sources are stale (differ from ftmanip.scenarios): {', '.join(stale)}; "
+                         "regenerate them with: python -m ftmanip.ssp")
+    for sc in SCENARIOS.values():
+        src = SSP_DIR / ssp_name(sc)
+        members = {SSD: src / SSD, **{f"resources/{c}.ssv": src / "resources" / f"{c}.ssv" for c in FMUS},
+                   **{f"resources/{f}.fmu": FMU_DIR / f"{f}.fmu" for f in FMUS.values()}}
+        data = {arc: p.read_bytes() for arc, p in members.items()}
+        h = hashlib.sha256()
+        for arc, b in data.items():
+            h.update(arc.encode() + b"\0" + hashlib.sha256(b).digest())
+        out = SSP_DIR / f"{ssp_name(sc)}.ssp"
+        if not force and _stored_digest(out) == h.hexdigest():
+            yield out, False
+            continue
+        tmp = out.with_suffix(".ssp.tmp")
+        with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
+            for arc, b in data.items():
+                z.writestr(zipfile.ZipInfo(arc, (1980, 1, 1, 0, 0, 0)), b, zipfile.ZIP_DEFLATED)
+            z.comment = _COMMENT + h.hexdigest().encode()
+        tmp.replace(out)
+        yield out, True
+
+
+# --- validation --------------------------------------------------------------------------------
+
+@lru_cache(maxsize=None)
+def _schema(name: str):
+    from lxml import etree
+    import fmpy.ssp.ssd
+
+    return etree.XMLSchema(file=str(Path(fmpy.ssp.ssd.__file__).parent / "schema" / name))
+
+
+def _xml(z: zipfile.ZipFile, name: str, xsd: str, findings: list):
+    """Parse ``name`` from the zip and validate it against ``xsd``; returns the tree or None."""
+    from lxml import etree
+
+    try:
+        tree = etree.fromstring(z.read(name)).getroottree()
+    except etree.XMLSyntaxError as e:
+        findings.append(f"{name}: not well-formed XML: {e}")
+        return None
+    schema = _schema(xsd)
+    if not schema.validate(tree):
+        findings += [f"{name} line {e.line}: schema: {e.message}" for e in schema.error_log]
+    return tree
+
+
+def validate_ssp(path) -> list[str]:
+    """Findings (one line each, empty when clean) for the .ssp at ``path``: archive, XSD schemas of the
+    SSD and every SSV, fmpy's reader, the components' FMUs, connectors (existence, kind = causality,
+    type), connections (known ends, output -> input, one source per input) and bound parameters."""
+    from fmpy import read_model_description
+    from fmpy.ssp.ssd import Component, read_ssd
+
+    path = Path(path)
+    if not zipfile.is_zipfile(path):
+        return ["not a zip archive"]
+    findings = []
+    with zipfile.ZipFile(path) as z, tempfile.TemporaryDirectory() as tmp:
+        names = set(z.namelist())
+        if SSD not in names:
+            return [f"{SSD} missing from the archive root"]
+        tree = _xml(z, SSD, "SystemStructureDescription.xsd", findings)
+        for n in sorted(names):
+            if n.endswith(".ssv"):
+                _xml(z, n, "SystemStructureParameterValues.xsd", findings)
+        if tree is None:
+            return findings
+        try:
+            ssd = read_ssd(str(path), validate=False)  # the SSD schema is checked above
+        except Exception as e:  # noqa: BLE001 - any reader failure is a finding
+            return findings + [f"fmpy read_ssd failed: {type(e).__name__}: " + " | ".join(str(e).splitlines())]
+        # connector types: fmpy does not keep them
+        ctype = {(c.get("name"), k.get("name")): next((t.tag.split("}")[1] for t in k), None)
+                 for c in tree.iterfind("ssd:System/ssd:Elements/ssd:Component", NS)
+                 for k in c.iterfind("ssd:Connectors/ssd:Connector", NS)}
+        comps = {c.name: c for c in ssd.system.elements if isinstance(c, Component)}
+        for name, c in comps.items():
+            src = posixpath.normpath(c.source or "")
+            where = f"component '{name}'"
+            if src not in names:
+                findings.append(f"{where}: FMU {c.source} missing from the archive")
+                continue
+            try:
+                md = read_model_description(z.extract(src, tmp), validate=False)
+            except Exception as e:  # noqa: BLE001
+                findings.append(f"{where}: cannot read the modelDescription of {src}: {e}")
+                continue
+            var = {v.name: v for v in md.modelVariables}
+            for k in c.connectors:
+                v = var.get(k.name)
+                t = ctype.get((name, k.name))
+                if v is None:
+                    findings.append(f"{where}: connector '{k.name}' is not a variable of {src}")
+                elif k.kind != v.causality:
+                    findings.append(f"{where}: connector '{k.name}' has kind {k.kind}, the FMU variable "
+                                    f"has causality {v.causality}")
+                elif t is not None and t != v.type:
+                    findings.append(f"{where}: connector '{k.name}' has type {t}, the FMU variable is {v.type}")
+            for b in c.parameterBindings:
+                for ps in b.parameterValues:
+                    for p in ps.parameters:
+                        pname = (b.prefix or "") + p.name
+                        v = var.get(pname)
+                        what = f"{where}: parameter '{pname}' in {b.source or 'inline ParameterValues'}"
+                        if v is None:
+                            findings.append(f"{what} is not a variable of {src}")
+                        elif v.causality != "parameter":
+                            findings.append(f"{what} is not a parameter of {src} (causality {v.causality})")
+                        elif p.type != v.type:
+                            findings.append(f"{what} has type {p.type}, the FMU variable is {v.type}")
+        system_kinds = {k.name: k.kind for k in ssd.system.connectors}
+        fed = {}
+        for n in ssd.system.connections:
+            label = f"connection {n.startElement}.{n.startConnector} -> {n.endElement}.{n.endConnector}"
+            for elem, conn, role, want in ((n.startElement, n.startConnector, "source", "output"),
+                                           (n.endElement, n.endConnector, "destination", "input")):
+                if elem is None:  # a system connector: its direction is the other way round
+                    kinds, want, what = system_kinds, {"output": "input", "input": "output"}[want], "the system"
+                elif elem in comps:
+                    kinds, what = {k.name: k.kind for k in comps[elem].connectors}, f"component '{elem}'"
+                else:
+                    findings.append(f"{label}: unknown component '{elem}'")
+                    continue
+                if conn not in kinds:
+                    findings.append(f"{label}: {what} has no connector '{conn}'")
+                elif kinds[conn] not in (want, "inout"):
+                    findings.append(f"{label}: {role} {elem}.{conn} has kind {kinds[conn]}, must be {want}")
+            end = (n.endElement, n.endConnector)
+            if end in fed:
+                findings.append(f"{label}: {n.endElement}.{n.endConnector} is already fed by {fed[end]}")
+            fed.setdefault(end, f"{n.startElement}.{n.startConnector}")
+    return findings
+
+
+if __name__ == "__main__":
+    for p in write_sources():
+        print(f"wrote {p}")
