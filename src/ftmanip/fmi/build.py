@@ -179,5 +179,7 @@ def build_fmu(script: Path, dest_dir: Path, project_files: Sequence[Path] = (), 
                     zout.writestr(f"binaries/linux64/{REAL_LIB_NAME}", data)
                     data = shim_so.read_bytes()
                 zout.writestr(item.filename, data)
-        shutil.copy2(tmp_final, final)
+        part = final.with_name(f".{final.name}.{os.getpid()}.part")
+        shutil.copy2(tmp_final, part)
+        os.replace(part, final)  # atomic: a concurrent reader never sees half an FMU
     return final
