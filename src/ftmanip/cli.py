@@ -18,7 +18,11 @@ EXAMPLES = {
 
 
 class CliError(Exception):
-    """An error reported as one line (exit code 1)."""
+    """An error reported as one line (exit code ``code``, default 1)."""
+
+    def __init__(self, message: str, code: int = 1):
+        super().__init__(message)
+        self.code = code
 
 
 def _sub(subs, name, help_, description):
@@ -103,8 +107,17 @@ def _write(result, path, plot_dir):
             print(f"wrote {f}")
 
 
+def _print_summary(result):
+    from .metrics import THRESHOLDS, summarize
+
+    s = summarize(result)
+    fmt = lambda v: "not reached" if v is None else f"{v:.3f} s"  # noqa: E731
+    print(f"converged (thresholds {THRESHOLDS}, held to the end): Ta {fmt(s.Ta)}, Tc {fmt(s.Tc)}, "
+          f"Ttol {fmt(s.Ttol)}; max |x - xd| for t >= 8.5 s: " + ", ".join(f"{e:.2e}" for e in s.tracking_max))
+
+
 def cmd_reference(a):
-    from . import metrics, reference, scenarios
+    from . import reference, scenarios
 
     sc = scenarios.get(a.scenario)
     try:
@@ -113,9 +126,7 @@ def cmd_reference(a):
         _write(exc.result, a.output, a.plot)
         raise CliError(str(exc)) from None
     _write(result, a.output, a.plot)
-    s = metrics.summarize(result)
-    print(f"Ta = {s.Ta} s, Tc = {s.Tc} s, Ttol = {s.Ttol} s; max |x - xd| on t >= 8.5 s: "
-          + ", ".join(f"{e:.2e}" for e in s.tracking_max))
+    _print_summary(result)
 
 
 def cmd_plot(a):
@@ -141,9 +152,27 @@ def cmd_build(a):
 
 
 def cmd_run(a):
-    from .master import run_cli
+    from .build import build_all
+    from .master import RunStopped, SystemError_, default_ssp, simulate
 
-    run_cli(a)
+    if a.ssp is None:
+        for path, built in build_all():
+            if built:
+                print(f"built {path}")
+        ssp = default_ssp()
+    else:
+        ssp = Path(a.ssp)
+    try:
+        result = simulate(ssp, a.stop_time, a.step, a.output_interval, a.algorithm, progress=True)
+    except SystemError_ as exc:
+        raise CliError(str(exc)) from None
+    except RunStopped as exc:
+        if exc.result is not None and len(exc.result):
+            _write(exc.result, a.output, None)
+        raise CliError(str(exc), 130 if exc.interrupted else 1) from None
+    _write(result, a.output, a.plot)
+    if {"plant.x[1]", "trajectory.xd[1]"} <= set(result.dtype.names):
+        _print_summary(result)
 
 
 def cmd_validate(a):
@@ -154,6 +183,10 @@ def cmd_validate(a):
         print(f)
     if findings:
         raise SystemExit(1)
+
+
+def _one_line(exc) -> str:
+    return " ".join(str(exc).split())
 
 
 COMMANDS = {"reference": cmd_reference, "plot": cmd_plot, "study": cmd_study, "build": cmd_build,
@@ -172,10 +205,10 @@ def main(argv=None):
         print("ftmanip: interrupted", file=sys.stderr)
         return 130
     except CliError as exc:
-        print(f"ftmanip {a.command}: {exc}", file=sys.stderr)
-        return 1
+        print(f"ftmanip {a.command}: {_one_line(exc)}", file=sys.stderr)
+        return exc.code
     except (ValueError, OSError) as exc:
-        print(f"ftmanip {a.command}: {exc}", file=sys.stderr)
+        print(f"ftmanip {a.command}: {_one_line(exc)}", file=sys.stderr)
         return 1
     return 0
 

@@ -30,6 +30,8 @@ from __future__ import annotations
 import copy
 import json
 import math
+import sys
+import os
 import traceback
 from dataclasses import dataclass
 from operator import itemgetter
@@ -402,7 +404,7 @@ class FtSlave(Fmi2Slave):
         except ValueError as e:
             self._fail(f"{self.instance_name}: initialization failed: {e}")
         except Exception:  # noqa: BLE001
-            self._fail(f"{self.instance_name}: initialization failed:\n{traceback.format_exc()}")
+            self._fail(f"{self.instance_name}: initialization failed: {_describe()}")
 
     def terminate(self):
         self._phase = 4
@@ -433,7 +435,7 @@ class FtSlave(Fmi2Slave):
         except StepFailed as e:
             return self._fail(f"doStep at t={current_time!r}: {e}", e.status)
         except Exception:  # noqa: BLE001
-            return self._fail(f"doStep at t={current_time!r} failed:\n{traceback.format_exc()}")
+            return self._fail(f"doStep at t={current_time!r} failed: {_describe()}")
         self._time = current_time + step_size
         self._dirty = self._has_ft  # feedthrough outputs follow the inputs at the new time
         s = sum(self._out_get(v))
@@ -488,7 +490,7 @@ class FtSlave(Fmi2Slave):
         try:
             self.compute_outputs()
         except Exception:  # noqa: BLE001
-            self._fail(f"compute_outputs failed:\n{traceback.format_exc()}")
+            self._fail(f"computing the outputs at t={self._time!r} failed: {_describe()}")
 
     def _slow_set(self, typ: str, vrs, values):
         spec = self._spec
@@ -544,7 +546,7 @@ class FtSlave(Fmi2Slave):
             # would be restored after serialization (floats round-trip bit-exactly through repr).
             return json.loads(json.dumps(st))
         except Exception:  # noqa: BLE001
-            self.log(f"fmi2GetFMUstate failed:\n{traceback.format_exc()}", Fmi2Status.error)
+            self.log(f"fmi2GetFMUstate failed: {_describe()}", Fmi2Status.error)
             return {"invalid": True}
 
     def _set_fmu_state(self, state: Dict[str, Any]):
@@ -558,7 +560,7 @@ class FtSlave(Fmi2Slave):
             self._dirty = self._has_ft
             self.set_internal_state(copy.deepcopy(state["internal"]))
         except Exception:  # noqa: BLE001
-            self.log(f"fmi2SetFMUstate failed:\n{traceback.format_exc()}", Fmi2Status.error)
+            self.log(f"fmi2SetFMUstate failed: {_describe()}", Fmi2Status.error)
 
     @staticmethod
     def _fmu_state_to_bytes(state: Dict[str, Any]) -> bytes:
@@ -639,6 +641,14 @@ class FtSlave(Fmi2Slave):
                     a["dependencies"] = " ".join(str(j) for j in sorted(spec.index[n] + 1 for n in d))
                 SubElement(ie, "Unknown", a)
         return root
+
+
+def _describe() -> str:
+    """The exception being handled in one line: type, message and the innermost frame."""
+    exc = sys.exc_info()[1]
+    tb = traceback.extract_tb(exc.__traceback__)
+    where = f" ({os.path.basename(tb[-1].filename)}:{tb[-1].lineno} in {tb[-1].name})" if tb else ""
+    return f"{type(exc).__name__}: {exc}{where}"
 
 
 def _enum(kind: str, name: str):

@@ -1,8 +1,8 @@
 """The ftmanip co-simulation master: system loader, stepping algorithm and recorders."""
 
 from .algorithm import ALGORITHMS, GAUSS_SEIDEL, JACOBI, FixedStepAlgorithm, FMUError, dependency_order
-from .run import RunStopped, run_cli, simulate
+from .run import RunStopped, default_ssp, simulate
 from .system import SystemError_, load_ssp
 
 __all__ = ["ALGORITHMS", "GAUSS_SEIDEL", "JACOBI", "FixedStepAlgorithm", "FMUError", "dependency_order",
-           "RunStopped", "run_cli", "simulate", "SystemError_", "load_ssp"]
+           "RunStopped", "default_ssp", "simulate", "SystemError_", "load_ssp"]

@@ -14,6 +14,7 @@ built once, and checks the status itself (fmpy's wrappers allocate arrays on eve
 from __future__ import annotations
 
 import ctypes
+import itertools
 from ctypes import byref
 
 from .system import Component, System
@@ -35,14 +36,37 @@ class FMUError(Exception):
         self.component, self.call, self.status, self.t, self.log = component, call, status, t, list(log)
 
 
+_LOGS: dict = {}
+_KEYS = itertools.count(1)
+
+
+def _log_message(env, instance, status, category, message):
+    log = _LOGS.get(env)
+    if log is not None:
+        label = _STATUS[status] if 0 <= status < len(_STATUS) else str(status)
+        log.append(f"[{label}] {message.decode('utf-8', 'replace') if message else ''}")
+
+
+def _make_logger():
+    from fmpy.fmi2 import fmi2CallbackLoggerTYPE
+
+    return fmi2CallbackLoggerTYPE(_log_message)
+
+
+_LOGGER = None
+
+
 class Slave:
     """One instantiated FMU with pre-built arrays for its outputs and connected inputs."""
 
     def __init__(self, comp: Component, logging_on: bool = True):
-        from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
+        from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions
         from fmpy.fmi2 import fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE
         from fmpy.fmi1 import calloc, free
 
+        global _LOGGER
+        if _LOGGER is None:
+            _LOGGER = _make_logger()
         self.name = comp.name
         self.comp = comp
         self.log: list[str] = []
@@ -50,20 +74,23 @@ class Slave:
         self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=str(comp.unzip_dir),
                              modelIdentifier=md.coSimulation.modelIdentifier, instanceName=comp.name)
 
-        def logger(env, instance, status, category, message):
-            self.log.append(f"[{_STATUS[status] if 0 <= status < 6 else status}] {message.decode('utf-8', 'replace')}")
-
+        # fmpy's logger proxy keeps ONE Python logger for the whole process, so every slave uses
+        # the same function and is told apart by its componentEnvironment
+        key = next(_KEYS)
+        _LOGS[key] = self.log
+        self._key = key
         cb = fmi2CallbackFunctions()
-        cb.logger = fmi2CallbackLoggerTYPE(logger)
+        cb.logger = _LOGGER
         cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        cb.componentEnvironment = key
         try:
             from fmpy.logging import addLoggerProxy
 
             addLoggerProxy(byref(cb))
         except Exception:  # noqa: BLE001 - messages then come unformatted
             pass
-        self._callbacks = (cb, logger)  # keep alive
+        self._callbacks = cb  # keep alive
         try:
             self.fmu.instantiate(callbacks=cb, loggingOn=logging_on)
         except Exception:
@@ -79,9 +106,12 @@ class Slave:
         self.out = (ctypes.c_double * len(self.outputs))()
         self.out_index = {n: i for i, n in enumerate(self.outputs)}
         self.t = 0.0
+        self.dead = False
 
     def check(self, status, call, t=None):
         if status > 1:
+            if status >= 4:
+                self.dead = True  # fmi2Fatal: no further call is allowed (pythonfmu freed it)
             raise FMUError(self.name, call, status, t, self.log)
 
     def call(self, name, *args, t=None):
@@ -124,6 +154,9 @@ class Slave:
         self.check(self._doStep(self._c, t, h, 1), "fmi2DoStep", t)
 
     def free(self):
+        if self.dead:
+            _LOGS.pop(self._key, None)
+            return
         fmu = self.fmu
         try:
             fmu.fmi2Terminate(self._c)
@@ -133,6 +166,7 @@ class Slave:
             fmu.freeInstance()
         except Exception:  # noqa: BLE001
             pass
+        _LOGS.pop(self._key, None)
 
 
 class _InputGroup:

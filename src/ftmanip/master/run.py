@@ -3,7 +3,9 @@
 
 from __future__ import annotations
 
+import signal
 import sys
+import threading
 from pathlib import Path
 
 from ..reference import Progress, steps_between
@@ -20,6 +22,27 @@ class RunStopped(Exception):
         super().__init__(message)
         self.result = result
         self.interrupted = interrupted
+
+
+class _Interrupt:
+    """Ctrl-C sets a flag checked between communication steps, instead of raising
+    KeyboardInterrupt inside an FMU's Python code (pythonfmu turns that into fmi2Fatal and frees
+    the instance under the importer's feet)."""
+
+    def __enter__(self):
+        self.hit = False
+        self._old = None
+        if threading.current_thread() is threading.main_thread():
+            self._old = signal.signal(signal.SIGINT, self._handle)
+        return self
+
+    def _handle(self, signum, frame):
+        self.hit = True
+
+    def __exit__(self, *exc):
+        if self._old is not None:
+            signal.signal(signal.SIGINT, self._old)
+        return False
 
 
 def simulate(ssp, stop_time=None, step=None, output_interval=1e-3, algorithm=GAUSS_SEIDEL,
@@ -50,22 +73,24 @@ def simulate(ssp, stop_time=None, step=None, output_interval=1e-3, algorithm=GAU
         rec = OutputRecorder(slaves, n // every + 1, every)
         bar = Progress(stop - t0, enabled=progress)
         t = t0
-        try:
-            communicate, advance, observe = algo.communicate, algo.step, rec.observe
-            for k in range(n + 1):
-                t = t0 + k * h
-                communicate(t)
-                observe(k, t)
-                if k % 1000 == 0:
-                    bar(t - t0)
-                if k < n:
-                    advance(t, h)
-        except FMUError as exc:
-            raise RunStopped(f"stopped: {exc}", rec.result()) from None
-        except KeyboardInterrupt:
-            raise RunStopped(f"interrupted at t = {t:.6g} s", rec.result(), interrupted=True) from None
-        finally:
-            bar.close()
+        with _Interrupt() as interrupt:
+            try:
+                communicate, advance, observe = algo.communicate, algo.step, rec.observe
+                for k in range(n + 1):
+                    t = t0 + k * h
+                    communicate(t)
+                    observe(k, t)
+                    if k % 1000 == 0:
+                        bar(t - t0)
+                        if interrupt.hit:
+                            raise RunStopped(f"interrupted at t = {t:.6g} s; results up to then kept",
+                                             rec.result(), interrupted=True)
+                    if k < n:
+                        advance(t, h)
+            except FMUError as exc:
+                raise RunStopped(f"stopped: {exc}", rec.result()) from None
+            finally:
+                bar.close()
         return rec.result()
     except FMUError as exc:
         raise RunStopped(f"stopped: {exc}", None) from None
@@ -79,33 +104,3 @@ def default_ssp() -> Path:
     from ..build import SSP_DIR
 
     return SSP_DIR / "Manipulator_corrected.ssp"
-
-
-def run_cli(a):
-    """``ftmanip run``: build what is missing, co-simulate, write CSV (and figures)."""
-    from ..cli import CliError, _write
-
-    if a.ssp is None:
-        from ..build import build_all
-
-        for path, built in build_all():
-            if built:
-                print(f"built {path}")
-        ssp = default_ssp()
-    else:
-        ssp = Path(a.ssp)
-    try:
-        result = simulate(ssp, a.stop_time, a.step, a.output_interval, a.algorithm, progress=True)
-    except SystemError_ as exc:
-        raise CliError(str(exc)) from None
-    except RunStopped as exc:
-        if exc.result is not None and len(exc.result):
-            _write(exc.result, a.output, None)
-        raise CliError(str(exc)) from None
-    _write(result, a.output, a.plot)
-    if {"plant.x[1]", "trajectory.xd[1]"} <= set(result.dtype.names):
-        from ..metrics import summarize
-
-        s = summarize(result)
-        print(f"Ta = {s.Ta} s, Tc = {s.Tc} s, Ttol = {s.Ttol} s; max |x - xd| on t >= 8.5 s: "
-              + ", ".join(f"{e:.2e}" for e in s.tracking_max), file=sys.stdout)

@@ -1,0 +1,156 @@
+"""The master on the SSPs: equal to the in-process reference, correct order and labels, clean
+errors for bad SSPs and FMU failures, Ctrl-C keeps the results."""
+
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import time
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ftmanip import metrics, reference
+from ftmanip.build import SSP_DIR
+from ftmanip.master import JACOBI, SystemError_, dependency_order, load_ssp, simulate
+from ftmanip.plant import Plant
+from ftmanip.results import COLUMNS
+from ftmanip.scenarios import CORRECTED
+
+CORRECTED_SSP = SSP_DIR / "Manipulator_corrected.ssp"
+PAPER_SSP = SSP_DIR / "Manipulator_paper.ssp"
+FTMANIP = [sys.executable, "-m", "ftmanip"]
+
+
+@pytest.fixture(scope="module")
+def cosim(built):
+    return simulate(CORRECTED_SSP)
+
+
+def test_cosimulation_equals_reference(cosim):
+    """Same mathematics in the same order: the FMUs reproduce the in-process loop to rounding
+    (in fact bit for bit)."""
+    ref = reference.simulate(CORRECTED)
+    assert np.array_equal(ref["time"], cosim["time"])
+    for col in COLUMNS:
+        assert np.abs(ref[col] - cosim[col]).max() <= 1e-9, col
+
+
+def test_cosimulation_meets_targets(cosim):
+    assert metrics.summarize(cosim).meets_targets()
+
+
+def test_defaults_come_from_the_ssp(cosim, built):
+    system = load_ssp(CORRECTED_SSP)
+    try:
+        assert system.step == CORRECTED.step and system.stop_time == CORRECTED.stop_time
+        assert system.components["controller"].parameters["u_upper[1]"] == ("Real", CORRECTED.controller.u_upper[0])
+    finally:
+        system.close()
+    assert cosim["time"][-1] == pytest.approx(10.0) and len(cosim) == 10001
+
+
+def test_order_from_declared_feedthrough(built):
+    system = load_ssp(CORRECTED_SSP)
+    try:
+        order = dependency_order(system)
+    finally:
+        system.close()
+    assert order.index("controller") > order.index("plant")
+    assert order.index("controller") > order.index("trajectory")
+
+
+def test_time_labels_and_zero_order_hold(built):
+    """Row t holds x(t) and the u applied from t on: x(t + h) is x(t) integrated with u(t)."""
+    r = simulate(CORRECTED_SSP, stop_time=0.01, output_interval=1e-4)
+    assert r["time"][0] == 0.0 and r["plant.x[2]"][0] == CORRECTED.plant.x0[1]
+    plant = Plant(CORRECTED.plant)
+    for k in (0, 37, 99):
+        plant.y = [r[f"plant.{q}[{j}]"][k] for q in ("x", "v") for j in (1, 2, 3)]
+        plant.step(r["time"][k], 1e-4, [r[f"controller.u[{j}]"][k] for j in (1, 2, 3)])
+        assert plant.y[:3] == [r[f"plant.x[{j}]"][k + 1] for j in (1, 2, 3)]
+
+
+def test_jacobi_delays_the_command_by_one_step(built):
+    """Jacobi: the plant gets the u computed from the previous step's inputs; the trajectory
+    differs from Gauss-Seidel during the transient but both track."""
+    gs = simulate(CORRECTED_SSP, stop_time=1.0, output_interval=1e-4)
+    ja = simulate(CORRECTED_SSP, stop_time=1.0, output_interval=1e-4, algorithm=JACOBI)
+    dx = max(np.abs(gs[f"plant.x[{j}]"] - ja[f"plant.x[{j}]"]).max() for j in (1, 2, 3))
+    assert 1e-6 < dx < 1.0
+
+
+def _variant(tmp_path, name, edit_ssd=None, drop=None, edit_ssv=None):
+    out = tmp_path / f"{name}.ssp"
+    with zipfile.ZipFile(CORRECTED_SSP) as zin, zipfile.ZipFile(out, "w") as zout:
+        for item in zin.infolist():
+            if drop and item.filename == drop:
+                continue
+            data = zin.read(item.filename)
+            if item.filename == "SystemStructure.ssd" and edit_ssd:
+                data = edit_ssd(data.decode()).encode()
+            if edit_ssv and item.filename == edit_ssv[0]:
+                data = edit_ssv[1](data.decode()).encode()
+            zout.writestr(item, data)
+    return out
+
+
+def _first(pattern, repl):
+    return lambda text: re.sub(pattern, repl, text, count=1)
+
+
+BAD = {
+    "not_a_zip": (None, "not an SSP"),
+    "missing_fmu": (dict(drop="resources/FiniteTimeController.fmu"), "FiniteTimeController.fmu"),
+    "unknown_component": (dict(edit_ssd=_first(r'startElement="trajectory"', 'startElement="nosuch"')), "nosuch"),
+    "unknown_connector": (dict(edit_ssd=_first(r'endConnector="x\[1\]"', 'endConnector="y[9]"')), "y[9]"),
+    "causality": (dict(edit_ssd=_first(r'startConnector="u\[1\]"', 'startConnector="x[1]"')), "x[1]"),
+    "parameter": (dict(edit_ssv=("resources/controller.ssv", _first(r'name="t_switch"', 'name="t_swich"'))), "t_swich"),
+    "schema": (dict(edit_ssd=_first(r'<ssd:Connections>', '<ssd:Connections bogus="1">')), "bogus"),
+}
+
+
+@pytest.mark.parametrize("case", list(BAD))
+def test_bad_ssp_gives_one_line_and_nonzero_exit(case, tmp_path, built):
+    spec, word = BAD[case]
+    if spec is None:
+        path = tmp_path / "not.ssp"
+        path.write_text("hello")
+    else:
+        path = _variant(tmp_path, case, **spec)
+    with pytest.raises(SystemError_) as exc:
+        simulate(path, stop_time=0.01)
+    assert word in str(exc.value)
+    p = subprocess.run(FTMANIP + ["run", str(path), "--stop-time", "0.01", "--output", str(tmp_path / "r.csv")],
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode != 0
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1 and word in lines[0] and "Traceback" not in p.stderr
+
+
+def test_fmu_error_stops_with_time_component_message_and_keeps_results(tmp_path, built):
+    """The printed paper diverges (E2): the controller FMU reports it; results up to then stay."""
+    out = tmp_path / "paper.csv"
+    p = subprocess.run(FTMANIP + ["run", str(PAPER_SSP), "--output", str(out)],
+                       capture_output=True, text=True, timeout=300)
+    assert p.returncode == 1
+    line = p.stderr.strip()
+    assert "\n" not in line and "controller" in line and "t = 0.8" in line and "OverflowError" in line
+    rows = out.read_text().splitlines()
+    assert 700 < len(rows) < 900
+
+
+def test_ctrl_c_stops_cleanly_and_keeps_results(tmp_path, built):
+    out = tmp_path / "int.csv"
+    p = subprocess.Popen(FTMANIP + ["run", "--output", str(out)], stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True)
+    time.sleep(4.0)
+    p.send_signal(signal.SIGINT)
+    _, err = p.communicate(timeout=120)
+    assert p.returncode == 130, err
+    assert "interrupted at t =" in err
+    last = float(out.read_text().splitlines()[-1].split(",")[0])
+    assert 0.0 < last < 10.0
