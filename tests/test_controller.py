@@ -103,7 +103,7 @@ def test_state_round_trip_is_bit_exact(scenario):
 def test_delta_u_feedback_winds_up_E5():
     """(12) with -Delta_u of the previous sample: while saturated, tau grows without bound."""
     grow = CORRECTED.controller.replace(delta_u_feedback=True, u_upper=(80.0, 80.0, 80.0), u_lower=(60.0, 60.0, 60.0))
-    keep = CORRECTED.controller.replace(u_upper=(80.0, 80.0, 80.0), u_lower=(60.0, 60.0, 60.0))
+    keep = CORRECTED.controller.replace(delta_u_feedback=False, u_upper=(80.0, 80.0, 80.0), u_lower=(60.0, 60.0, 60.0))
     peak = {}
     for name, p in (("grow", grow), ("keep", keep)):
         peak[name] = max(abs(c.tau[0]) for _, c, _ in closed_loop(p, round(1.0 / H)))

@@ -83,6 +83,13 @@ def test_jacobi_delays_the_command_by_one_step(built):
     assert 1e-6 < dx < 1.0
 
 
+def test_jacobi_cosimulation_equals_jacobi_reference(built):
+    ref = reference.simulate(CORRECTED, stop_time=1.0, algorithm=JACOBI)
+    co = simulate(CORRECTED_SSP, stop_time=1.0, algorithm=JACOBI)
+    for col in COLUMNS:
+        assert np.abs(ref[col] - co[col]).max() <= 1e-9, col
+
+
 def _variant(tmp_path, name, edit_ssd=None, drop=None, edit_ssv=None):
     out = tmp_path / f"{name}.ssp"
     with zipfile.ZipFile(CORRECTED_SSP) as zin, zipfile.ZipFile(out, "w") as zout:

@@ -41,6 +41,7 @@ class Manipulator3DOF(FtSlave):
             description="upper bound of the internal RK4 sub-step (> 0)"),
     ]
     FEEDTHROUGH = pairwise("tau_d", "tau_ext", 3)
+    OUTPUTS_FRESH_AFTER_STEP = True  # step() publishes tau_d with the inputs it stepped with
 
     def setup(self):
         g = self.get

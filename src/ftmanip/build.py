@@ -63,6 +63,11 @@ def build_all(force: bool = False):
     except ImportError:  # the SSP builder is optional until it exists
         return
     yield from build_ssps(force=force or fmus_changed)
+    # fmus/ClosedLoop.fmu (container of the three FMUs, corrected scenario); stale when an FMU or the
+    # corrected scenario's parameters changed (sha256 of its inputs in the zip comment)
+    from .container import build_container
+
+    yield build_container(force=force)
 
 
 def validate_paths(paths) -> list[str]:

@@ -68,8 +68,9 @@ def parser() -> argparse.ArgumentParser:
 
     st = _sub(subs, "study", "run a study of docs/paper-reproduction.md and print its table",
               "Run one study and print a Markdown table: convergence (Ta, Tc, Ttol of both scenarios), "
-              "step (error versus step), ablation (each correction undone), joint1 (E3 limits).")
-    st.add_argument("name", choices=("convergence", "step", "ablation", "joint1"))
+              "step (error versus step), ablation (each correction undone), joint1 (E3 limits), "
+              "energy (E1: energy drift in free motion), jacobi (robustness to a one-step command delay).")
+    st.add_argument("name", choices=("convergence", "step", "ablation", "joint1", "energy", "jacobi"))
 
     b = _sub(subs, "build", "build the FMUs and the SSPs",
              "Build fmus/*.fmu from the sources under fmus/ and pack ssp/*.ssp; skips what is up to date.")

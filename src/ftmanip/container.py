@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import logging
 import shutil
 import tempfile
 import zipfile
@@ -32,7 +33,7 @@ NAME = "ClosedLoop"
 ORDER = ("controller", "plant", "trajectory")
 # Host communication step advertised in DefaultExperiment/stepSize (the internal step stays the
 # scenario step); see readme.md.
-OUTPUT_STEP = 1e-3
+OUTPUT_STEP = 1e-2
 # Parameters exposed as container parameters (component, variable); all others are start values only.
 EXPOSED_PARAMETERS = (
     ("controller", "t_switch"), ("controller", "filter_time"), ("controller", "k"), ("controller", "gamma"),
@@ -142,7 +143,15 @@ def make_container(dest, scenario=None, fmu_dir=FMU_DIR, order=ORDER, output_ste
         c.add_implicit_rule(auto_input=False, auto_output=False, auto_link=False, auto_parameter=False,
                             auto_local=False)
         c.start_time, c.stop_time = 0.0, float(scenario.stop_time)
-        c.make_fmu(f"{NAME}.fmu", step_size=float(scenario.step), sequential=True, mt=False)
+        # the toolbox logs INFO lines and two expected warnings (the controller-plant loop is cut at
+        # initialisation; the order is not its topological one, on purpose): keep errors only
+        log = logging.getLogger("fmu_manipulation_toolbox")
+        level = log.level
+        log.setLevel(logging.ERROR)
+        try:
+            c.make_fmu(f"{NAME}.fmu", step_size=float(scenario.step), sequential=True, mt=False)
+        finally:
+            log.setLevel(level)
         built = work / f"{NAME}.fmu"
         if output_step is not None:
             _set_output_step(built, output_step)

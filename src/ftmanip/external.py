@@ -7,8 +7,7 @@ Ecos (ecospy) -- and return their results in the ftmanip column convention of
 How each engine labels its samples, and what is converted here:
 
 * fmpy ``simulate_ssp``: its row labelled ``t`` holds the outputs *after* the step to ``t + h`` (no
-  row for the start time).  Relabelled ``t + h``; the first row is t = h*output_interval/h, there is
-  no t = start row.  It ignores the SSV bindings (a ParameterSet of full names is built from them)
+  row for the start time).  Relabelled ``t + h``: the first row is t = start + output_interval.  It ignores the SSV bindings (a ParameterSet of full names is built from them)
   and records only SSD connectors (all outputs are read here by wrapping its ``do_step``).
 * libcosim: the sample at step n is labelled ``n*h`` in integer ns (correct); step 0 holds the
   initial values.  It applies the SSV bindings itself.
@@ -86,6 +85,7 @@ class _Run:
     record: dict        # component -> [Real variable names], SSD order
     parameters: dict    # component -> {name: (type, python value)} from the SSV bindings
     vrs: dict           # component -> [value references] of record[component]
+    drives: dict        # (component, output) -> (component, input) it is connected to (first one)
 
     def table(self, first_row: bool = True) -> Recorder:
         cols = [f"{c}.{v}" for c, names in self.record.items() for v in names]
@@ -117,13 +117,19 @@ def _prepare(ssp, stop_time, step, output_interval, extra=()) -> _Run:
             record[comp].append(var)
         vrs = {c: [system.components[c].variables[v].vr for v in names] for c, names in record.items()}
         params = {name: dict(c.parameters) for name, c in system.components.items()}
-        return _Run(Path(ssp), start, h, n, every, record, params, vrs)
+        drives = {}
+        for c in system.connections:
+            drives.setdefault((c.src, c.src_var), (c.dst, c.dst_var))
+        return _Run(Path(ssp), start, h, n, every, record, params, vrs, drives)
     finally:
         system.close()
 
 
-def run_fmpy_ssp(ssp, stop_time=None, step=None, output_interval=1e-3, extra=()):
-    """fmpy.ssp.simulation.simulate_ssp with the SSV bindings applied; rows relabelled t + h."""
+def run_fmpy_ssp(ssp, stop_time=None, step=None, output_interval=1e-3, extra=(), initial_outputs=False):
+    """fmpy.ssp.simulation.simulate_ssp with the SSV bindings applied; rows relabelled t + h.
+
+    fmpy starts every input at 0.0; ``initial_outputs=True`` instead sets each connected input to
+    its source's initial output before the first step (what libcosim, ecos and ftmanip do)."""
     from fmpy.ssp.ssd import Parameter, ParameterSet
 
     sim = _import("fmpy.ssp.simulation", "fmpy")
@@ -133,18 +139,30 @@ def run_fmpy_ssp(ssp, stop_time=None, step=None, output_interval=1e-3, extra=())
         Parameter(name=f"{c}.{p}", type=typ, value=val)
         for c, ps in run.parameters.items() for p, (typ, val) in ps.items()])
     seen = {c: [] for c in run.record}
-    original = sim.do_step
+    comps = {}
+    feeds = {dst: src for src, dst in run.drives.items()} if initial_outputs else {}
+    original = sim.do_step, sim.instantiate_fmu
+
+    def instantiate_fmu(component, *args, **kwargs):
+        original[1](component, *args, **kwargs)
+        comps[component.name] = component
 
     def do_step(component, t, h):   # fmpy records only SSD connectors: read every recorded variable
-        original(component, t, h)
+        if feeds:   # first step of the run: all FMUs are initialized and none has stepped yet
+            values = {dst: sim.get_value(comps[src[0]], src[1]) for dst, src in feeds.items()}
+            for comp in comps.values():
+                for con in comp.connectors:
+                    con.value = values.get((comp.name, con.name), con.value)
+            feeds.clear()
+        original[0](component, t, h)
         seen[component.name].append(component.fmu.getReal(run.vrs[component.name]))
 
-    sim.do_step = do_step
+    sim.do_step, sim.instantiate_fmu = do_step, instantiate_fmu
     try:   # stop half a step early: fmpy loops "while time < stop" with time += h (float overshoot)
         res = sim.simulate_ssp(str(run.path), start_time=run.start, stop_time=run.label(run.n) - run.h / 2,
                                step_size=run.h, parameter_set=pset)
     finally:
-        sim.do_step = original
+        sim.do_step, sim.instantiate_fmu = original
     if len(res) != run.n or any(res[f"{c}.{v}"][-1] != seen[c][-1][i]
                                 for c, names in run.record.items() for i, v in enumerate(names)
                                 if f"{c}.{v}" in res.dtype.names):
@@ -202,7 +220,10 @@ def run_ecos(ssp, stop_time=None, step=None, output_interval=1e-3, extra=(), par
     eco = ecospy()
     run = _prepare(ssp, stop_time, step, output_interval, extra)
     eco.EcosLib.set_log_level("warn")
-    ids = [f"{c}::{v}" for c, names in run.record.items() for v in names]
+    # A connected output is read from the input it drives: ecos transfers the connections right after
+    # each step, so get_real("controller::u[1]") is re-evaluated at the new inputs (direct
+    # feedthrough), not the command the plant received ("plant::u[1]", applied from t_k on).
+    ids = ["::".join(run.drives.get((c, v), (c, v))) for c, names in run.record.items() for v in names]
     table = run.table()
     with _one_cpu(pin):
         sim = eco.EcosSimulation(ssp_path=str(run.path), step_size=run.h)
@@ -223,6 +244,9 @@ def run_ecos(ssp, stop_time=None, step=None, output_interval=1e-3, extra=(), par
 
 
 RUNNERS = {"fmpy": run_fmpy_ssp, "libcosim": run_libcosim, "ecos": run_ecos}
+# compare() rows: name -> (runner, keyword arguments)
+VARIANTS = {"fmpy": (run_fmpy_ssp, {}), "fmpy initial_outputs": (run_fmpy_ssp, {"initial_outputs": True}),
+            "libcosim": (run_libcosim, {}), "ecos": (run_ecos, {})}
 
 
 def difference(a, b, signals=("plant.x", "plant.v", "controller.u")):
@@ -240,7 +264,7 @@ def difference(a, b, signals=("plant.x", "plant.v", "controller.u")):
     return out
 
 
-def compare(ssp, stop_time=10.0, step=None, output_interval=1e-3, engines=ENGINES, stream=sys.stdout):
+def compare(ssp, stop_time=10.0, step=None, output_interval=1e-3, engines=tuple(VARIANTS), stream=sys.stdout):
     """Run our master (Gauss-Seidel and Jacobi) and each engine; print max |dx|, |dv|, |du| against
     both and the wall time of each run.  Returns {engine: (seconds, {ref: {signal: diff}})}."""
     from .master import GAUSS_SEIDEL, JACOBI, simulate
@@ -252,15 +276,17 @@ def compare(ssp, stop_time=10.0, step=None, output_interval=1e-3, engines=ENGINE
         results[f"ftmanip {algo}"] = (_time.perf_counter() - t, None)
     for name in engines:
         t = _time.perf_counter()
-        r = RUNNERS[name](ssp, stop_time, step, output_interval)
+        runner, kwargs = VARIANTS[name]
+        r = runner(ssp, stop_time, step, output_interval, **kwargs)
         results[name] = (_time.perf_counter() - t, {algo: difference(r, ref) for algo, ref in refs.items()})
-    sigs = ("plant.x", "plant.v", "controller.u")
-    print(f"{ssp}: {stop_time:g} s, output every {output_interval:g} s; max |engine - ftmanip|", file=stream)
-    head = "".join(f"  {s + ' ' + a[:5]:>22}" for a in refs for s in sigs)
-    print(f"{'engine':<22}{'wall s':>8}{head}", file=stream)
+    sigs, short = ("plant.x", "plant.v", "controller.u"), {GAUSS_SEIDEL: "GS", JACOBI: "J"}
+    print(f"{ssp}: {stop_time:g} s, output every {output_interval:g} s; max |engine - ftmanip| "
+          "of x, v, u (u: the command applied from t on)", file=stream)
+    head = "".join(f"{'d' + s.split('.')[1] + ' ' + short[a]:>10}" for a in refs for s in sigs)
+    print(f"{'run':<22}{'wall s':>7}{head}", file=stream)
     for name, (sec, d) in results.items():
-        cells = "".join(f"  {d[a][s]:>22.3e}" for a in refs for s in sigs) if d else ""
-        print(f"{name:<22}{sec:>8.2f}{cells}", file=stream)
+        cells = "".join(f"{d[a][s]:>10.1e}" for a in refs for s in sigs) if d else ""
+        print(f"{name:<22}{sec:>7.1f}{cells}", file=stream)
     return results
 
 
@@ -274,7 +300,7 @@ def main(argv=None):
     p.add_argument("--stop-time", type=float, default=10.0)
     p.add_argument("--step", type=float, default=None, help="default: the SSP's step")
     p.add_argument("--output-interval", type=float, default=1e-3)
-    p.add_argument("--engines", default=",".join(ENGINES), help=f"comma-separated subset of {','.join(ENGINES)}")
+    p.add_argument("--engines", default=",".join(VARIANTS), help=f"comma-separated subset of {','.join(VARIANTS)}")
     a = p.parse_args(argv)
     if a.ssp is None:
         list(build_all())

@@ -66,9 +66,12 @@ class Diverged(ArithmeticError):
 
 
 def simulate(scenario: Scenario, stop_time: float | None = None, step: float | None = None,
-             output_interval: float = 1e-3, progress: bool = False, c32_as_printed: bool = False):
+             output_interval: float = 1e-3, progress: bool = False, c32_as_printed: bool = False,
+             algorithm: str = "gauss-seidel"):
     """Run the closed loop; returns a structured array with ``time`` and results.COLUMNS.
 
+    ``algorithm="jacobi"`` reproduces a Jacobi master: the plant gets the command the controller
+    computed from the previous step's inputs (the FMU start values, zero, at t = 0).
     Raises :class:`Diverged` (carrying the rows so far) if a state becomes non-finite."""
     stop_time = scenario.stop_time if stop_time is None else positive("stop_time", stop_time)
     h = scenario.step if step is None else positive("step", step)
@@ -81,6 +84,10 @@ def simulate(scenario: Scenario, stop_time: float | None = None, step: float | N
     rec = Recorder(n_steps // every + 1)
     bar = Progress(stop_time, enabled=progress)
     zero = (0.0, 0.0, 0.0)
+    jacobi = algorithm == "jacobi"
+    if algorithm not in ("gauss-seidel", "jacobi"):
+        raise ValueError(f"algorithm = {algorithm!r} is not allowed: must be 'gauss-seidel' or 'jacobi'")
+    held = [zero, zero, zero, zero]  # the controller's inputs as last set (Jacobi)
     t = 0.0
     try:
         for k in range(n_steps + 1):
@@ -90,13 +97,17 @@ def simulate(scenario: Scenario, stop_time: float | None = None, step: float | N
             tf = t if k == 0 else (k - 1) * h + h
             x = plant.y[0:3]
             xd, vd, ad = traj.evaluate(tf)
-            u = ctrl.output(tf, x, xd, vd, ad)
+            u = ctrl.output(tf, *held) if jacobi else ctrl.output(tf, x, xd, vd, ad)
             if k % every == 0:
                 rec.record(t, x + plant.y[3:6] + plant.tau_d(tf) + xd + vd + ad + u + ctrl.tau
                            + ctrl.x_hat + ctrl.v_hat + ctrl.taud_hat + ctrl.s + ctrl.omega)
                 bar(t)
             if k == n_steps:
                 break
+            if jacobi:
+                held = [x, xd, vd, ad]
+                u = list(u)
+                ctrl.output(tf, x, xd, vd, ad)  # what the controller steps with
             plant.step(t, h, u, zero)
             ctrl.advance(h)
             if not math.isfinite(sum(plant.y)):

@@ -38,7 +38,6 @@ CORRECTED = Scenario(
         discretization="implicit",
         filtered_tau_s=True,
         filter_time=0.005,
-        delta_u_feedback=False,
         t_switch=0.25,
         u_upper=(JOINT1_U_UPPER, 80.0, 80.0),
         u_lower=(JOINT1_U_LOWER, 60.0, 60.0),
@@ -49,7 +48,6 @@ CORRECTED = Scenario(
         ("E3", f"joint 1 limits u_upper = {JOINT1_U_UPPER:g} N, u_lower = {JOINT1_U_LOWER:g} N (joints 2, 3 keep 80/60 N.m)"),
         ("E4", "implicit (backward) Euler discretisation of every sliding-mode term (no chattering), and the "
                "disturbance estimate in tau_s through a 5 ms type-2 filter (robust to a one-step command delay)"),
-        ("E5", "no -Delta_u feedback in (12): tau is the unsaturated law, u = sat(tau)"),
         ("E7", "switch time of (16) t_switch = 0.25 s, after the super-twisting observer has converged"),
     ),
 )

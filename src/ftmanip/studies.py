@@ -74,6 +74,22 @@ def error_vs_step(steps=(1e-3, 5e-4, 2e-4, 1e-4, 5e-5), scenario: Scenario = COR
     return rows
 
 
+def energy_drift(c32_as_printed: bool, T: float = 5.0, h: float = 1e-3) -> float:
+    """E1: max |E(t) - E(0)| in free motion (g = 0, no disturbance, u = 0) from x = [0.1, 0.3, 1.0],
+    v = [0, 2, -3]."""
+    from .dynamics import ManipulatorParams
+    from .plant import DisturbanceParams, Plant, PlantParams
+
+    plant = Plant(PlantParams(ManipulatorParams(g=0.0), DisturbanceParams(0.0, 0.0, 0.0, 0.0),
+                              x0=(0.1, 0.3, 1.0), v0=(0.0, 2.0, -3.0)), c32_as_printed=c32_as_printed)
+    e0 = plant.energy()
+    worst = 0.0
+    for k in range(round(T / h)):
+        plant.step(k * h, h, (0.0, 0.0, 0.0))
+        worst = max(worst, abs(plant.energy() - e0))
+    return worst
+
+
 ABLATIONS = {
     "E2": ("velocity observer (14) as printed", dict(velocity_observer="paper")),
     "E3": ("joint-1 limits 80/60 N as printed", dict(u_upper=(80.0, 80.0, 80.0), u_lower=(60.0, 60.0, 60.0))),
@@ -81,7 +97,7 @@ ABLATIONS = {
     "E4b": ("explicit Euler sliding-mode terms, raw phi_hat in tau_s", dict(discretization="explicit", filtered_tau_s=False)),
     "E4c": ("explicit Euler sliding-mode terms, filtered phi_hat in tau_s", dict(discretization="explicit")),
     "E4d": ("raw (unfiltered) phi_hat in tau_s", dict(filtered_tau_s=False)),
-    "E5": ("-Delta_u of (12) fed back (previous sample)", dict(delta_u_feedback=True)),
+    "E5": ("no -Delta_u in (12) (tau = the unsaturated law)", dict(delta_u_feedback=False)),
     "E7": ("switch (16) at the paper's Tc = 4.2 s", dict(t_switch=4.2)),
 }
 
@@ -139,6 +155,19 @@ def markdown(name: str) -> str:
                 lines.append(f"| {key} | {what} | {_fmt(max(s.tracking_max))} | {_fmt(max(s.velocity_max))} | "
                              f"{_fmt(max(s.disturbance_mean))} | {'met' if s.meets_targets() else 'missed'} |")
         return "\n".join(lines)
+    if name == "jacobi":
+        lines = ["| variant | Gauss-Seidel: max abs(x - xd), t >= 8.5 | Jacobi (one-step command delay) |", "|---|---|---|"]
+        for what, sc in (("corrected", CORRECTED), ("E4d: raw phi_hat in tau_s", replace_controller(CORRECTED, filtered_tau_s=False))):
+            cells = []
+            for algo in ("gauss-seidel", "jacobi"):
+                _, s_, t_div, _ = run(sc, algorithm=algo)
+                cells.append(f"diverged at t = {t_div:.4g} s" if s_ is None else _fmt(max(s_.tracking_max)))
+            lines.append(f"| {what} | {cells[0]} | {cells[1]} |")
+        return "\n".join(lines)
+    if name == "energy":
+        return "\n".join(["| C[3,2] | max abs(E(t) - E(0)) over 5 s (J) |", "|---|---|",
+                          f"| -l2 l3 m3 sin(x3)/2 (as printed) | {energy_drift(True):.3e} |",
+                          f"| +l2 l3 m3 sin(x3)/2 (Lagrangian) | {energy_drift(False):.3e} |"])
     if name == "joint1":
         umin, umax = joint1_force_range()
         lines = [f"Exact tracking of x_d1 needs u1 in [{umin:.2f}, {umax:.2f}] N over [0, 10] s.", "",
@@ -147,7 +176,7 @@ def markdown(name: str) -> str:
         lines += [f"| {m:+.1f} | {up:.2f} | {low:.2f} | {_fmt(e)} | {'met' if ok else 'missed'} |"
                   for m, up, low, e, ok in joint1_sweep()]
         return "\n".join(lines)
-    raise ValueError(f"study = {name!r} is not allowed: must be one of 'convergence', 'step', 'ablation', 'joint1'")
+    raise ValueError(f"study = {name!r} is not allowed: must be one of {', '.join(STUDIES)}")
 
 
-STUDIES = ("convergence", "step", "ablation", "joint1")
+STUDIES = ("convergence", "step", "ablation", "joint1", "energy", "jacobi")

@@ -314,6 +314,7 @@ class FtSlave(Fmi2Slave):
         self._time = 0.0
         self._dirty = False
         self._tuned = False
+        self._set_up = False  # setup() has run: the model objects exist
         self._has_ft = bool(spec.feedthrough)
         self._in_get = spec.getter(spec.real_inputs)
         self._out_get = spec.getter(spec.real_checked)
@@ -333,6 +334,8 @@ class FtSlave(Fmi2Slave):
             self.register_variable(pv, nested=False)
 
     # ----------------------------------------------------------------------- subclass hooks
+    OUTPUTS_FRESH_AFTER_STEP = False  # True if step() recomputes the feedthrough outputs itself
+
     def setup(self) -> None:
         raise NotImplementedError
 
@@ -390,6 +393,7 @@ class FtSlave(Fmi2Slave):
             spec = self._spec
             v = self.values
             self.setup()  # the model's own checks first: they state the exact allowed range
+            self._set_up = True
             for i in spec.parameters:
                 r = spec.rows[i]
                 if r.min is not None or r.max is not None:
@@ -437,7 +441,8 @@ class FtSlave(Fmi2Slave):
         except Exception:  # noqa: BLE001
             return self._fail(f"doStep at t={current_time!r} failed: {_describe()}")
         self._time = current_time + step_size
-        self._dirty = self._has_ft  # feedthrough outputs follow the inputs at the new time
+        # feedthrough outputs follow the inputs at the new time, unless step() refreshed them
+        self._dirty = self._has_ft and not self.OUTPUTS_FRESH_AFTER_STEP
         s = sum(self._out_get(v))
         if s - s != 0.0:
             bad = self._first_nonfinite(self._spec.real_checked)
@@ -557,6 +562,12 @@ class FtSlave(Fmi2Slave):
             self._phase = state["phase"]
             self._time = state["time"]
             self._tuned = state["tuned"]
+            if state["phase"] >= 2 and not self._set_up:
+                # restoring into an instance that was never initialised (e.g. a fresh instance after
+                # fmi2DeSerializeFMUstate): build the model from the saved parameters first
+                self.setup()
+                self._set_up = True
+                self.values[:] = state["values"]
             self._dirty = self._has_ft
             self.set_internal_state(copy.deepcopy(state["internal"]))
         except Exception:  # noqa: BLE001

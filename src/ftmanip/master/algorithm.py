@@ -59,7 +59,7 @@ _LOGGER = None
 class Slave:
     """One instantiated FMU with pre-built arrays for its outputs and connected inputs."""
 
-    def __init__(self, comp: Component, logging_on: bool = True):
+    def __init__(self, comp: Component, logging_on: bool = True, connected=()):
         from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions
         from fmpy.fmi2 import fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE
         from fmpy.fmi1 import calloc, free
@@ -100,8 +100,10 @@ class Slave:
         self._doStep = f["fmi2DoStep"]
         self._getReal = f["fmi2GetReal"]
         self._setReal = f["fmi2SetReal"]
-        # outputs: all Real outputs, read with one call
-        self.outputs = [v.name for v in comp.outputs if v.type == "Real"]
+        # outputs: all Real outputs, the connected ones first (read alone between recordings)
+        reals = [v.name for v in comp.outputs if v.type == "Real"]
+        self.outputs = [n for n in reals if n in connected] + [n for n in reals if n not in connected]
+        self.n_connected = sum(n in connected for n in reals)
         self.out_vr = (ctypes.c_uint * len(self.outputs))(*[comp.variables[n].vr for n in self.outputs])
         self.out = (ctypes.c_double * len(self.outputs))()
         self.out_index = {n: i for i, n in enumerate(self.outputs)}
@@ -139,8 +141,10 @@ class Slave:
             if vrs:
                 self.call(f"fmi2Set{typ}", (ctypes.c_uint * len(vrs))(*vrs), len(vrs), (ctype * len(vrs))(*vals))
 
-    def read(self, t):
-        self.check(self._getReal(self._c, self.out_vr, len(self.out), self.out), "fmi2GetReal", t)
+    def read(self, t, full=True):
+        n = len(self.out) if full else self.n_connected
+        if n:
+            self.check(self._getReal(self._c, self.out_vr, n, self.out), "fmi2GetReal", t)
 
     def inputs(self, names):
         """(vr array, value array) for setting ``names`` with one call."""
@@ -236,12 +240,13 @@ class FixedStepAlgorithm:
         self._ordered = [slaves[n] for n in self.order]
         self._late = [g for g in self.late if g is not None]
 
-    def communicate(self, t):
-        """Make every output and input consistent at t (read outputs, set inputs)."""
+    def communicate(self, t, full=True):
+        """Make every output and input consistent at t (read outputs, set inputs); ``full``
+        reads every output (for recording), otherwise only the connected ones."""
         for slave, group in zip(self._ordered, self.early):
             if group is not None:
                 group.apply(t)
-            slave.read(t)
+            slave.read(t, full)
         for group in self._late:
             group.apply(t)
 

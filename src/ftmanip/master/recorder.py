@@ -16,8 +16,7 @@ class OutputRecorder:
         self._rec = Recorder(n_rows, columns)
 
     def observe(self, k: int, t: float):
-        if k % self.every:
-            return
+        """Record the row of communication point k (the caller reads every output first)."""
         row = []
         for arr, n in self._sources:
             row.extend(arr[:n])

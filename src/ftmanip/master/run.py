@@ -66,7 +66,8 @@ def simulate(ssp, stop_time=None, step=None, output_interval=1e-3, algorithm=GAU
         n = steps_between(stop - t0, h, "stop_time - start_time")
         every = steps_between(max(output_interval, h), h)
         for name, comp in system.components.items():
-            slaves[name] = Slave(comp, logging_on=logging_on)
+            connected = {c.src_var for c in system.connections if c.src == name}
+            slaves[name] = Slave(comp, logging_on=logging_on, connected=connected)
         for s in slaves.values():
             s.initialize(t0, stop)
         algo = FixedStepAlgorithm(system, slaves, algorithm)
@@ -78,8 +79,10 @@ def simulate(ssp, stop_time=None, step=None, output_interval=1e-3, algorithm=GAU
                 communicate, advance, observe = algo.communicate, algo.step, rec.observe
                 for k in range(n + 1):
                     t = t0 + k * h
-                    communicate(t)
-                    observe(k, t)
+                    full = k % every == 0
+                    communicate(t, full)
+                    if full:
+                        observe(k, t)
                     if k % 1000 == 0:
                         bar(t - t0)
                         if interrupt.hit:

@@ -1,0 +1,128 @@
+"""fmpy's simulate_ssp, libcosim and Ecos on ssp/Manipulator_corrected.ssp (1 s at the SSP's step
+1e-4, rows every 1e-3 s) agree with ftmanip.master.  Measured figures and the reasons for each
+tolerance: docs/other-masters.md.
+
+All three step Jacobi-style.  They differ from our Jacobi only in the clock they hand the FMUs:
+libcosim t_k = k*100000 ns / 1e9 with dt = t_{k+1} - t_k, Ecos and fmpy t_{k+1} = t_k + h; ours is
+t_0 + k*h.  Driven with the same clock our Jacobi reproduces each of them bit for bit
+(docs/other-masters.md).  The last-digit time differences reach the states through the
+trajectory and the disturbance and are amplified by the high-gain controller; with t += h the
+accumulated 0.2499999999999888 < t_switch = 0.25 also moves the controller's switch by one step.
+"""
+import numpy as np
+import pytest
+
+from ftmanip import external
+from ftmanip.master import simulate
+
+SSP = "Manipulator_corrected.ssp"
+T, H = 1.0, 1e-4
+PARAMS = ("controller.u_upper[1]", "controller.u_lower[1]")
+
+
+def dmax(a, b, signal, t_max=np.inf):
+    return external.difference(a[a["time"] < t_max], b, (signal,))[signal]
+
+
+@pytest.fixture(scope="module")
+def ssp(built):
+    paths = [p for p in built if str(p).endswith(SSP)]
+    assert paths, built
+    return str(paths[0])
+
+
+@pytest.fixture(scope="module")
+def ours(ssp):
+    return {a: simulate(ssp, T, H, algorithm=a) for a in ("jacobi", "gauss-seidel")}
+
+
+def _run(name, ssp, **kw):
+    if name == "ecos":
+        try:
+            external.ecospy()
+        except ImportError as exc:
+            pytest.skip(str(exc))
+    else:
+        pytest.importorskip({"fmpy": "fmpy.ssp.simulation", "libcosim": "libcosimpy"}[name])
+    return external.RUNNERS[name](ssp, T, H, 1e-3, extra=PARAMS, **kw)
+
+
+@pytest.fixture(scope="module")
+def libcosim(ssp):
+    return _run("libcosim", ssp)
+
+
+@pytest.fixture(scope="module")
+def ecos(ssp):
+    return _run("ecos", ssp)
+
+
+@pytest.fixture(scope="module")
+def fmpy_init(ssp):
+    return _run("fmpy", ssp, initial_outputs=True)
+
+
+def test_time_labels(ours, libcosim, ecos, fmpy_init):
+    j = ours["jacobi"]["time"]
+    assert np.array_equal(libcosim["time"], j) and np.array_equal(ecos["time"], j)
+    assert np.array_equal(fmpy_init["time"], j[1:])          # fmpy has no row at the start time
+    # every Real output of every component, named like ours (plus the PARAMS read back)
+    assert set(libcosim.dtype.names) == set(ours["jacobi"].dtype.names) | set(PARAMS)
+
+
+def test_parameter_bindings_applied(libcosim, ecos, fmpy_init):
+    """The FMU defaults are the paper's limits (u_upper[1] = 80, u_lower[1] = 60); the SSV binds
+    the corrected 224 / 163.  Read back, and visible in the joint-1 command."""
+    for r in (libcosim, ecos, fmpy_init):
+        assert np.all(r["controller.u_upper[1]"] == 224.0) and np.all(r["controller.u_lower[1]"] == 163.0)
+        assert np.max(np.abs(r["controller.u[1]"])) > 80.0
+        assert np.max(r["controller.u[1]"]) <= 224.0 and np.min(r["controller.u[1]"]) >= -224.0
+    assert libcosim["controller.u[1]"][0] == ecos["controller.u[1]"][0] == -163.0
+
+
+def test_libcosim_is_our_jacobi(ours, libcosim):
+    """Measured 2.0e-13 / 1.4e-12 / 8.2e-9 (x / v / u): libcosim's ns clock, nothing else."""
+    j = ours["jacobi"]
+    assert dmax(libcosim, j, "plant.x") < 1e-12
+    assert dmax(libcosim, j, "plant.v") < 1e-11
+    assert dmax(libcosim, j, "controller.u") < 1e-7
+    assert dmax(libcosim, j, "controller.taud_hat") < 1e-7
+    assert dmax(libcosim, j, "trajectory.xd") < 1e-15
+
+
+def test_ecos_is_fmpy_with_initial_outputs(ecos, fmpy_init):
+    """Same Jacobi, same float clock, same parameters (Booleans included): identical numbers."""
+    for s in ("plant.x", "plant.v", "controller.u", "controller.taud_hat", "trajectory.xd"):
+        assert dmax(fmpy_init, ecos, s) == 0.0, s
+
+
+def test_ecos_is_our_jacobi_up_to_the_switch_step(ours, ecos):
+    """Before t_switch: 1e-15 / 1e-13 / 1e-11 (x / v / u; measured at 0.24 s).  Ecos' clock reads
+    0.2499999999999888 at step 2500, so its controller switches law one step (1e-4 s) later: the
+    first command difference is at t = 0.25, and x then differs by ~3e-3 (measured 2.9e-3)."""
+    j = ours["jacobi"]
+    assert dmax(ecos, j, "plant.x", 0.25) < 1e-14
+    assert dmax(ecos, j, "plant.v", 0.25) < 1e-12
+    assert dmax(ecos, j, "controller.u", 0.25) < 1e-9
+    du = np.abs(ecos["controller.u[1]"] - j["controller.u[1]"])
+    assert ecos["time"][np.argmax(du > 1e-6)] == 0.25
+    assert dmax(ecos, j, "plant.x") < 1e-2
+
+
+def test_fmpy_starts_from_zero_inputs(ssp, ours, fmpy_init):
+    """fmpy's own semantics: every input 0.0 in the first step (the controller sees x = xd = 0):
+    a different transient, so only the run with the initial outputs propagated compares."""
+    plain = _run("fmpy", ssp)
+    assert np.array_equal(plain["time"], fmpy_init["time"])
+    assert dmax(plain, fmpy_init, "plant.x") > 0.1
+
+
+def test_jacobi_engines_vs_our_gauss_seidel(ours, libcosim):
+    """Against Gauss-Seidel the difference is the one-step (1e-4 s) delay of the command through
+    the controller's direct feedthrough: libcosim - GS is our Jacobi - GS (measured over 1 s:
+    x 8.3e-2, v 0.47, u 2.0)."""
+    j, gs = ours["jacobi"], ours["gauss-seidel"]
+    for s, tol in (("plant.x", 0.2), ("plant.v", 1.0), ("controller.u", 5.0)):
+        ref = dmax(j, gs, s)
+        assert dmax(libcosim, gs, s) < tol
+        assert abs(dmax(libcosim, gs, s) - ref) < 1e-6 * max(ref, 1.0), s
