@@ -62,22 +62,25 @@ def fmpy_init(ssp):
     return _run("fmpy", ssp, initial_outputs=True)
 
 
-def test_time_labels(ours, libcosim, ecos, fmpy_init):
-    j = ours["jacobi"]["time"]
-    assert np.array_equal(libcosim["time"], j) and np.array_equal(ecos["time"], j)
-    assert np.array_equal(fmpy_init["time"], j[1:])          # fmpy has no row at the start time
+@pytest.mark.parametrize("engine", ["libcosim", "ecos", "fmpy_init"])
+def test_time_labels_and_columns(engine, ours, request):
+    r, j = request.getfixturevalue(engine), ours["jacobi"]
+    # fmpy has no row at the start time; the others are labelled t_0 + k*h like ours
+    assert np.array_equal(r["time"], j["time"][1:] if engine == "fmpy_init" else j["time"])
     # every Real output of every component, named like ours (plus the PARAMS read back)
-    assert set(libcosim.dtype.names) == set(ours["jacobi"].dtype.names) | set(PARAMS)
+    assert set(r.dtype.names) == set(j.dtype.names) | set(PARAMS)
 
 
-def test_parameter_bindings_applied(libcosim, ecos, fmpy_init):
+@pytest.mark.parametrize("engine", ["libcosim", "ecos", "fmpy_init"])
+def test_parameter_bindings_applied(engine, request):
     """The FMU defaults are the paper's limits (u_upper[1] = 80, u_lower[1] = 60); the SSV binds
     the corrected 224 / 163.  Read back, and visible in the joint-1 command."""
-    for r in (libcosim, ecos, fmpy_init):
-        assert np.all(r["controller.u_upper[1]"] == 224.0) and np.all(r["controller.u_lower[1]"] == 163.0)
-        assert np.max(np.abs(r["controller.u[1]"])) > 80.0
-        assert np.max(r["controller.u[1]"]) <= 224.0 and np.min(r["controller.u[1]"]) >= -224.0
-    assert libcosim["controller.u[1]"][0] == ecos["controller.u[1]"][0] == -163.0
+    r = request.getfixturevalue(engine)
+    assert np.all(r["controller.u_upper[1]"] == 224.0) and np.all(r["controller.u_lower[1]"] == 163.0)
+    assert np.max(np.abs(r["controller.u[1]"])) > 80.0
+    assert np.max(r["controller.u[1]"]) <= 224.0 and np.min(r["controller.u[1]"]) >= -224.0
+    if engine != "fmpy_init":
+        assert r["controller.u[1]"][0] == -163.0      # -u_lower[1] at t = 0 (fmpy has no t = 0 row)
 
 
 def test_libcosim_is_our_jacobi(ours, libcosim):
@@ -87,7 +90,7 @@ def test_libcosim_is_our_jacobi(ours, libcosim):
     assert dmax(libcosim, j, "plant.v") < 1e-11
     assert dmax(libcosim, j, "controller.u") < 1e-7
     assert dmax(libcosim, j, "controller.taud_hat") < 1e-7
-    assert dmax(libcosim, j, "trajectory.xd") < 1e-15
+    assert dmax(libcosim, j, "trajectory.xd") < 1e-14   # a few ulps of sin(8 t)
 
 
 def test_ecos_is_fmpy_with_initial_outputs(ecos, fmpy_init):

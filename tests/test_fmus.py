@@ -9,9 +9,11 @@ import copy
 import json
 import math
 import os
+import queue
 import subprocess
 import sys
 import textwrap
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -275,38 +277,68 @@ def _jobs_for(name, key, tmp):
 
 # test function -> the jobs it consumes (per FMU name parameter, or None)
 JOB_USERS = {
+    "test_bundled_copy_mismatch_is_refused": ("mismatch",),
+    "test_1000_instantiate_cycles_rss": ("rss",),
     "test_standalone_simulate_exits_0": ("simulate",),
     "test_standalone_result_matches_reference": ("simulate_out",),
     "test_fmpy_validate_and_fmutool_check": ("validate", "fmutool"),
-    "test_1000_instantiate_cycles_rss": ("rss",),
-    "test_bundled_copy_mismatch_is_refused": ("mismatch",),
 }
 
 
 class Jobs:
-    def __init__(self, tmp):
-        self.tmp, self.procs = tmp, {}
+    """Subprocess jobs, at most ``parallel`` at a time (in worker threads), outputs to files."""
+
+    def __init__(self, tmp, parallel=2):
+        self.tmp, self.done, self.res = tmp, {}, {}
+        self.queue = queue.Queue()
+        self.procs = set()
+        self.stopped = False
+        self.threads = [threading.Thread(target=self._work, daemon=True) for _ in range(parallel)]
+        for th in self.threads:
+            th.start()
 
     def start(self, name, key):
-        out = open(self.tmp / f"{key}_{name}.out", "w+")
-        err = open(self.tmp / f"{key}_{name}.err", "w+")
-        p = subprocess.Popen(_jobs_for(name, key, self.tmp), cwd=ROOT, stdout=out, stderr=err, text=True)
-        self.procs[(name, key)] = (p, out, err)
+        self.done[(name, key)] = threading.Event()
+        self.queue.put((name, key))
 
-    def result(self, name, key, timeout=180):
-        p, out, err = self.procs[(name, key)]
-        p.wait(timeout=timeout)
-        out.seek(0)
-        err.seek(0)
-        return p.returncode, out.read(), err.read()
+    def _work(self):
+        while True:
+            item = self.queue.get()
+            if item is None:
+                return
+            name, key = item
+            try:
+                if self.stopped:
+                    raise RuntimeError("stopped")
+                with open(self.tmp / f"{key}_{name}.out", "w+") as out, \
+                        open(self.tmp / f"{key}_{name}.err", "w+") as err:
+                    p = subprocess.Popen(_jobs_for(name, key, self.tmp), cwd=ROOT, stdout=out, stderr=err)
+                    self.procs.add(p)
+                    try:
+                        p.wait(timeout=300)
+                    except subprocess.TimeoutExpired:
+                        p.kill()
+                        p.wait()
+                    self.procs.discard(p)
+                    out.seek(0)
+                    err.seek(0)
+                    self.res[item] = (p.returncode, out.read(), err.read())
+            except Exception as e:  # noqa: BLE001
+                self.res[item] = (-1, "", repr(e))
+            self.done[item].set()
+
+    def result(self, name, key, timeout=300):
+        assert self.done[(name, key)].wait(timeout), f"job {key} {name} did not finish"
+        return self.res[(name, key)]
 
     def stop(self):
-        for p, out, err in self.procs.values():
-            if p.poll() is None:
-                p.kill()
-                p.wait()
-            out.close()
-            err.close()
+        self.stopped = True
+        for p in list(self.procs):
+            p.kill()
+        for _ in self.threads:
+            self.queue.put(None)
+        for th in self.threads:
+            th.join(timeout=10)
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -314,13 +346,15 @@ def jobs(request, built, tmp_path_factory):
     """Start the subprocess jobs of the selected tests of this module right away (they run while
     the in-process tests run)."""
     j = Jobs(tmp_path_factory.mktemp("jobs"))
+    wanted = []
     for item in request.session.items:
-        if item.module is not request.module:
-            continue
-        for key in JOB_USERS.get(item.originalname, ()):
+        if item.module is request.module and item.originalname in JOB_USERS:
             name = item.callspec.params.get("name", "-") if hasattr(item, "callspec") else "-"
-            if (name, key) not in j.procs:
-                j.start(name, key)
+            wanted += [(test, name, key) for test, keys in JOB_USERS.items() if test == item.originalname
+                       for key in keys]
+    order = list(JOB_USERS)
+    for _test, name, key in sorted(set(wanted), key=lambda w: (order.index(w[0]), w[1], w[2])):
+        j.start(name, key)
     yield j
     j.stop()
 
@@ -375,15 +409,15 @@ def test_plant_conserves_energy_without_gravity_disturbance_and_torque(make):
     assert plant.init({"g": 0.0, "dist_offset": 0.0, "dist_amp": 0.0, "dist_pos_gain": 0.0,
                        "x0[1]": 0.1, "x0[2]": 0.3, "x0[3]": 1.0, "v0[1]": 0.0, "v0[2]": 2.0, "v0[3]": -3.0}) == OK
     plant.setr(U, [0.0, 0.0, 0.0])
-    e = [plant.get(["energy"])[0]]
+    rec = [plant.get(["energy"] + V)]
     for k in range(5000):
         assert plant.step(k * 1e-3, 1e-3) == OK
-        e.append(plant.get(["energy"])[0])
-    e = np.array(e)
+        rec.append(plant.get(["energy"] + V))
+    rec = np.array(rec)
+    e = rec[:, 0]
     assert e[0] > 0.05                                 # 0.5 v'Mv of v0 = 0.092 J, not trivial
     assert np.max(np.abs(e - e[0])) < 1e-6, np.max(np.abs(e - e[0]))
-    x3 = plant.get(["x[3]"])[0]
-    assert abs(x3 - 1.0) > 1.0                         # joint 3 swung around
+    assert np.ptp(rec[:, 2]) > 1.0 and np.ptp(rec[:, 3]) > 1.0   # the links exchange energy
 
 
 # ================================================================================ controller
@@ -679,7 +713,7 @@ def test_fmpy_validate_and_fmutool_check(jobs, name):
 @pytest.mark.parametrize("name", NAMES)
 def test_1000_instantiate_cycles_rss(jobs, name):
     rc, out, err = jobs.result(name, "rss")
-    assert rc == 0, err
+    assert rc == 0, out + err
     res = json.loads(out.strip().splitlines()[-1])
     print(f"{name}: {res['cycles']} cycles, RSS +{res['kib_per_cycle']:.2f} KiB/cycle, "
           f"{res['ms_per_cycle']:.2f} ms/cycle")

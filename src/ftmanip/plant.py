@@ -2,9 +2,9 @@
 command (zero-order hold).
 
 Integration is classical RK4 on sub-steps no longer than ``max_step``.  Why not scipy: a
-``solve_ivp`` call per 1e-4 s communication step costs about 0.3 ms against about 15 us for one
-RK4 sub-step here (``benchmarks/bench_kernels.py``), and at max_step = 1e-4 s RK4 matches a
-solve_ivp(rtol=1e-10) solution to better than 1e-9 (``tests/test_plant.py``).
+``solve_ivp`` call per 1e-4 s communication step costs about 160 us against about 10 us for one
+RK4 sub-step here (``python benchmarks/bench_kernels.py``), and at max_step = 1e-4 s RK4 matches a
+solve_ivp(rtol=1e-10) solution to about 1e-9 (``tests/test_plant.py``).
 """
 
 from __future__ import annotations

@@ -1,0 +1,61 @@
+"""Kernel costs behind two design choices (run: python benchmarks/bench_kernels.py).
+
+1. Pure-Python scalar arithmetic against numpy for the 3x3 dynamics (ftmanip.dynamics).
+2. The plant's RK4 sub-step against scipy's solve_ivp over one communication step (ftmanip.plant).
+"""
+
+import timeit
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from ftmanip.controller import FiniteTimeController
+from ftmanip.dynamics import ManipulatorModel
+from ftmanip.plant import Plant
+from ftmanip.scenarios import CORRECTED
+from ftmanip.trajectory import Trajectory
+
+
+def best_us(stmt, number):
+    return 1e6 * min(timeit.repeat(stmt, number=number, repeat=5)) / number
+
+
+def main():
+    m = ManipulatorModel()
+    x, v, tau, td = [0.1, 0.3, 1.0], [0.2, 2.0, -3.0], [30.0, 0.5, -0.2], [1.0, 1.0, 1.0]
+    M = np.array(m.mass_matrix(x))
+
+    def numpy_forward():
+        Mx = np.array(m.mass_matrix(x))
+        h = np.array([0.0, *m.coriolis(x[2], v[1], v[2])])
+        return np.linalg.solve(Mx, np.array(tau) - h - np.array(m.G(x)) - np.array(td))
+
+    assert np.allclose(numpy_forward(), m.forward_dynamics(x, v, tau, td))
+    plant = Plant()
+
+    def rhs(t, y):
+        return plant._rhs(t, y, 30.0, 0.5, -0.2)
+
+    ctrl = FiniteTimeController(CORRECTED.controller)
+    traj = Trajectory()
+    ref = traj.evaluate(0.3)
+
+    def ctrl_sample():
+        ctrl.output(0.3, x, *ref)
+        ctrl.advance(1e-4)
+
+    rows = [
+        ("forward dynamics, pure Python (ftmanip.dynamics)", best_us(lambda: m.forward_dynamics(x, v, tau, td), 20000)),
+        ("forward dynamics, numpy (array build + solve)", best_us(numpy_forward, 5000)),
+        ("plant step h = 1e-4 s: one RK4 sub-step (ftmanip.plant)", best_us(lambda: plant.step(0.0, 1e-4, tau), 5000)),
+        ("plant step h = 1e-4 s: solve_ivp RK45 rtol 1e-10", best_us(lambda: solve_ivp(rhs, (0.0, 1e-4), plant.y, rtol=1e-10, atol=1e-12), 50)),
+        ("controller sample away from the sliding set: output + advance", best_us(ctrl_sample, 5000)),
+        ("trajectory evaluate", best_us(lambda: traj.evaluate(0.3), 20000)),
+    ]
+    print("| kernel | us per call |\n|---|---|")
+    for name, us in rows:
+        print(f"| {name} | {us:.2f} |")
+
+
+if __name__ == "__main__":
+    main()
