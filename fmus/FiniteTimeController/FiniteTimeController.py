@@ -9,7 +9,7 @@ feedthrough x -> u, no delay); doStep(t_k, h) then advances every observer state
 from pythonfmu import DefaultExperiment
 
 from ftmanip.controller import DISCRETIZATIONS, VELOCITY_OBSERVERS, ControllerParams, FiniteTimeController as Law
-from ftmanip.fmi.slave import FtSlave, Var, joints
+from ftmanip.fmi.slave import FtSlave, Var, joints, span as _span
 
 _C = ControllerParams()
 
@@ -98,17 +98,16 @@ class FiniteTimeController(FtSlave):
         kw["discretization"] = _choice("discretization", g("discretization"), DISCRETIZATIONS)
         self.law = Law(ControllerParams(**kw))
         VR = self.VR
-        self.i_in = VR.x + VR.xd + VR.vd + VR.ad
-        self.i_out = VR.u + VR.tau + VR.x_hat + VR.v_hat + VR.taud_hat + VR.s + VR.omega
+        self.inputs = _span(VR.x + VR.xd + VR.vd + VR.ad)
+        self.outputs = _span(VR.u + VR.tau + VR.x_hat + VR.v_hat + VR.taud_hat + VR.s + VR.omega)
         self.compute_outputs()
 
     def compute_outputs(self):
         v = self.values
-        q = [v[i] for i in self.i_in]
+        q = v[self.inputs]
         law = self.law
         law.output(self._time, q[0:3], q[3:6], q[6:9], q[9:12])
-        for i, y in zip(self.i_out, law.u + law.tau + law.x_hat + law.v_hat + law.taud_hat + law.s + law.omega):
-            v[i] = y
+        v[self.outputs] = law.u + law.tau + law.x_hat + law.v_hat + law.taud_hat + law.s + law.omega
         self._dirty = False
 
     def step(self, t, h):

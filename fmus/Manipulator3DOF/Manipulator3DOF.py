@@ -5,7 +5,7 @@ declares the interface."""
 from pythonfmu import DefaultExperiment
 
 from ftmanip.dynamics import ManipulatorParams
-from ftmanip.fmi.slave import FtSlave, Var, joints, pairwise
+from ftmanip.fmi.slave import FtSlave, Var, joints, pairwise, span as _span
 from ftmanip.plant import DisturbanceParams, Plant, PlantParams
 
 _P = PlantParams()
@@ -51,28 +51,23 @@ class Manipulator3DOF(FtSlave):
             disturbance=DisturbanceParams(g("dist_offset"), g("dist_amp"), g("dist_freq"), g("dist_pos_gain")),
             x0=[g(f"x0[{j}]") for j in (1, 2, 3)], v0=[g(f"v0[{j}]") for j in (1, 2, 3)],
             max_step=g("max_step")))
-        self.i_u, self.i_ext = VR.u, VR.tau_ext
-        self.i_y = VR.x + VR.v
-        self.i_td, self.i_e = VR.tau_d, VR.energy
+        self.i_u, self.i_ext = _span(VR.u), _span(VR.tau_ext)
+        self.i_y, self.i_td, self.i_e = _span(VR.x + VR.v), _span(VR.tau_d), VR.energy
         self._publish()
 
     def _publish(self):
         v = self.values
-        y = self.plant.y
-        for i, yi in zip(self.i_y, y):
-            v[i] = yi
+        v[self.i_y] = self.plant.y
         v[self.i_e] = self.plant.energy()
         self.compute_outputs()
 
     def compute_outputs(self):
         v = self.values
-        ext = [v[i] for i in self.i_ext]
-        for i, d in zip(self.i_td, self.plant.tau_d(self._time, ext)):
-            v[i] = d
+        v[self.i_td] = self.plant.tau_d(self._time, v[self.i_ext])
 
     def step(self, t, h):
         v = self.values
-        self.plant.step(t, h, [v[i] for i in self.i_u], [v[i] for i in self.i_ext])
+        self.plant.step(t, h, v[self.i_u], v[self.i_ext])
         self._time = t + h
         self._publish()
 

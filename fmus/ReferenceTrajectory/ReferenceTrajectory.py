@@ -4,7 +4,7 @@ ftmanip.trajectory; this file only declares the interface."""
 
 from pythonfmu import DefaultExperiment
 
-from ftmanip.fmi.slave import FtSlave, Var, joints
+from ftmanip.fmi.slave import FtSlave, Var, joints, span
 from ftmanip.trajectory import Trajectory, TrajectoryParams
 
 _T = TrajectoryParams()
@@ -30,14 +30,12 @@ class ReferenceTrajectory(FtSlave):
         g = self.get
         self.traj = Trajectory(TrajectoryParams(*[[g(f"{n}[{j}]") for j in (1, 2, 3)]
                                                   for n in ("amplitude", "omega", "phase", "offset")]))
-        self.i_out = self.VR.xd + self.VR.vd + self.VR.ad
+        self.i_out = span(self.VR.xd + self.VR.vd + self.VR.ad)
         self._publish(self._time)
 
     def _publish(self, t):
         xd, vd, ad = self.traj.evaluate(t)
-        v = self.values
-        for i, q in zip(self.i_out, xd + vd + ad):
-            v[i] = q
+        self.values[self.i_out] = xd + vd + ad
 
     def step(self, t, h):
         self._publish(t + h)

@@ -198,18 +198,14 @@ class FiniteTimeController:
         self.vobs.correct(x)                                      # implicit: uses x_k
         vh = self.vobs.v_hat
 
-        p = model.inverse_mass(x[2])
+        s3, (m22, m23, m33), p, lam, (h2, h3) = model.at(x[2], vh[1], vh[2])
         p11, p22, p23, p33 = p
-        f = model.f(x, vh)                                        # Remark 1: f(x, v_hat)
+        f = [-p11 * model.weight, -(p22 * h2 + p23 * h3), -(p23 * h2 + p33 * h3)]  # f(x, v_hat), Remark 1
         ev = [vh[0] - vd[0], vh[1] - vd[1], vh[2] - vd[2]]
         ex = [x[0] - xd[0], x[1] - xd[1], x[2] - xd[2]]
-        beta, kappa_s = self._bounds(x[2], p, vh[2])
+        beta, kappa_s = self._bounds(s3, p, lam, vh[2])
         w, phi_hat = self.dobs.estimate(ev, f, beta, vd)              # (9)
 
-        c3 = math.cos(x[2])
-        m22 = model.k22 + model.a * c3
-        m23 = model.k23 + 0.5 * model.a * c3
-        m33 = model.m33
         if P.filtered_tau_s:                                      # Phi = -p taud_hat_f (E4)
             td = self.taud_f
             Phi = [-p11 * td[0], -(p22 * td[1] + p23 * td[2]), -(p23 * td[1] + p33 * td[2])]
@@ -281,7 +277,7 @@ class FiniteTimeController:
         self.started = True
         self._cache = None
 
-    def _bounds(self, x3, p, v3):
+    def _bounds(self, s3, p, lam, v3):
         """(beta_j, kappa_s,j): the switching gains of (9) and (12).
 
         As printed, every joint gets beta = beta0 lambda_max(M^-1) and kappa_s = beta + beta2 with
@@ -293,7 +289,6 @@ class FiniteTimeController:
         model = self.model
         p11, p22, p23, p33 = p
         # p' = -p M' p on the 2x2 block, M' = dM/dx3 v3
-        s3 = math.sin(x3)
         d22 = -model.a * s3 * v3
         d23 = -0.5 * model.a * s3 * v3
         a0 = p22 * d22 + p23 * d23
@@ -311,7 +306,6 @@ class FiniteTimeController:
             beta = (b0_ * n1, b0_ * n2, b0_ * n3)
             kappa = (beta[0] + b1_ * n1, beta[1] + b0_ * d2 + b1_ * n2, beta[2] + b0_ * d3 + b1_ * n3)
             return beta, kappa
-        lam = model.lambda_max_inv_mass(x3)
         dnorm = 0.5 * abs(q22 + q33) + _sqrt(0.25 * (q22 - q33) ** 2 + q23 * q23)
         b = b0_ * lam
         k = b + b0_ * dnorm + b1_ * lam

@@ -111,6 +111,24 @@ class ManipulatorModel:
         lmin = 0.5 * (tr - _sqrt(max(tr * tr - 4.0 * det, 0.0)))
         return max(1.0 / self.m11, 1.0 / lmin)
 
+    def at(self, x3, v2, v3):
+        """Everything a controller sample needs at one configuration, each term computed once:
+        (sin x3, (m22, m23, m33), p as in :meth:`inverse_mass`, lambda_max(M^-1),
+        (B<v,v> + C v^2) rows 2 and 3).  Same operations as the single-purpose methods."""
+        s3 = _sin(x3)
+        c3 = _cos(x3)
+        a = self.a
+        m22 = self.k22 + a * c3
+        m23 = self.k23 + 0.5 * a * c3
+        m33 = self.m33
+        det = m22 * m33 - m23 * m23
+        p = (1.0 / self.m11, m33 / det, -m23 / det, m22 / det)
+        tr = m22 + m33
+        lmin = 0.5 * (tr - _sqrt(max(tr * tr - 4.0 * det, 0.0)))
+        lam = max(1.0 / self.m11, 1.0 / lmin)
+        h = (-a * s3 * (v2 * v3 + 0.5 * v3 * v3), self.c32 * s3 * v2 * v2)
+        return s3, (m22, m23, m33), p, lam, h
+
     def forward_dynamics(self, x, v, tau, tau_d):
         """a = M^-1 (tau - B<v,v> - C v^2 - G - tau_d), eq (1) solved for the acceleration."""
         s3 = _sin(x[2])

@@ -6,14 +6,16 @@ Ecos (ecospy) -- and return their results in the ftmanip column convention of
 
 How each engine labels its samples, and what is converted here:
 
-* fmpy ``simulate_ssp``: its row labelled ``t`` holds the outputs *after* the step to ``t + h`` (no
-  row for the start time).  Relabelled ``t + h``: the first row is t = start + output_interval.  It ignores the SSV bindings (a ParameterSet of full names is built from them)
-  and records only SSD connectors (all outputs are read here by wrapping its ``do_step``).
+* fmpy ``simulate_ssp``: its row labelled ``t`` holds the outputs *after* the step to ``t + h``, and
+  there is no start row.  Relabelled ``t + h`` (first row: start + output_interval).  It ignores the
+  SSV bindings (a ParameterSet of full names is built from them), records only SSD connectors (all
+  outputs are read here by wrapping its ``do_step``) and starts every input at 0.0.
 * libcosim: the sample at step n is labelled ``n*h`` in integer ns (correct); step 0 holds the
   initial values.  It applies the SSV bindings itself.
 * Ecos: ``get_real`` after ``init`` gives the initial values and after ``step(n)`` the values at the
   new time (correct); its clock is a float sum of steps, so labels are recomputed as start + k*h.
-  Parameters are applied only with ``init(parameter_set=<SSV ParameterSet name>)``.
+  Parameters are applied only with ``init(parameter_set=<SSV ParameterSet name>)``.  Connected
+  outputs are read through the inputs they drive (see run_ecos).
 
 All three step Jacobi-style (see docs/other-masters.md).  The engines are optional dependencies,
 imported on first use; ``python -m ftmanip.external`` prints the comparison with our master.
@@ -24,7 +26,9 @@ from __future__ import annotations
 import ctypes
 import importlib
 import os
+import shutil
 import sys
+import tempfile
 import time as _time
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -34,8 +38,6 @@ import numpy as np
 
 from .reference import steps_between
 from .results import Recorder
-
-ENGINES = ("fmpy", "libcosim", "ecos")
 
 
 def _import(module: str, pip: str):
@@ -130,9 +132,9 @@ def run_fmpy_ssp(ssp, stop_time=None, step=None, output_interval=1e-3, extra=(),
 
     fmpy starts every input at 0.0; ``initial_outputs=True`` instead sets each connected input to
     its source's initial output before the first step (what libcosim, ecos and ftmanip do)."""
+    sim = _import("fmpy.ssp.simulation", "fmpy")
     from fmpy.ssp.ssd import Parameter, ParameterSet
 
-    sim = _import("fmpy.ssp.simulation", "fmpy")
     run = _prepare(ssp, stop_time, step, output_interval, extra)
     # Full names "component.var"; typed values: fmpy's set_value turns the SSV string "false" into True.
     pset = ParameterSet(name="default", parameters=[
@@ -267,6 +269,13 @@ def difference(a, b, signals=("plant.x", "plant.v", "controller.u")):
 def compare(ssp, stop_time=10.0, step=None, output_interval=1e-3, engines=tuple(VARIANTS), stream=sys.stdout):
     """Run our master (Gauss-Seidel and Jacobi) and each engine; print max |dx|, |dv|, |du| against
     both and the wall time of each run.  Returns {engine: (seconds, {ref: {signal: diff}})}."""
+    with tempfile.TemporaryDirectory(prefix="ftmanip-compare-") as tmp:   # the same bytes for every run,
+        copy = shutil.copy(ssp, Path(tmp) / Path(ssp).name)               # even if ssp/ is rebuilt meanwhile
+        results = _compare(copy, stop_time, step, output_interval, engines, stream)
+    return results
+
+
+def _compare(ssp, stop_time, step, output_interval, engines, stream):
     from .master import GAUSS_SEIDEL, JACOBI, simulate
 
     results, refs = {}, {}
@@ -280,7 +289,7 @@ def compare(ssp, stop_time=10.0, step=None, output_interval=1e-3, engines=tuple(
         r = runner(ssp, stop_time, step, output_interval, **kwargs)
         results[name] = (_time.perf_counter() - t, {algo: difference(r, ref) for algo, ref in refs.items()})
     sigs, short = ("plant.x", "plant.v", "controller.u"), {GAUSS_SEIDEL: "GS", JACOBI: "J"}
-    print(f"{ssp}: {stop_time:g} s, output every {output_interval:g} s; max |engine - ftmanip| "
+    print(f"{Path(ssp).name}: {stop_time:g} s, output every {output_interval:g} s; max |engine - ftmanip| "
           "of x, v, u (u: the command applied from t on)", file=stream)
     head = "".join(f"{'d' + s.split('.')[1] + ' ' + short[a]:>10}" for a in refs for s in sigs)
     print(f"{'run':<22}{'wall s':>7}{head}", file=stream)

@@ -128,13 +128,23 @@ class Plant:
         t0 = t
         half = 0.5 * dt
         sixth = dt / 6.0
-        for i in range(n):
+        y0, y1, y2, y3, y4, y5 = y
+        for i in range(n):  # unrolled: this is the plant FMU's doStep
             t = t0 + i * dt
-            k1 = rhs(t, y, u1, u2, u3)
-            k2 = rhs(t + half, [y[j] + half * k1[j] for j in range(6)], u1, u2, u3)
-            k3 = rhs(t + half, [y[j] + half * k2[j] for j in range(6)], u1, u2, u3)
-            k4 = rhs(t + dt, [y[j] + dt * k3[j] for j in range(6)], u1, u2, u3)
-            y = [y[j] + sixth * (k1[j] + 2.0 * (k2[j] + k3[j]) + k4[j]) for j in range(6)]
+            a0, a1, a2, a3, a4, a5 = rhs(t, (y0, y1, y2, y3, y4, y5), u1, u2, u3)
+            b0, b1, b2, b3, b4, b5 = rhs(t + half, (y0 + half * a0, y1 + half * a1, y2 + half * a2,
+                                                    y3 + half * a3, y4 + half * a4, y5 + half * a5), u1, u2, u3)
+            c0, c1, c2, c3, c4, c5 = rhs(t + half, (y0 + half * b0, y1 + half * b1, y2 + half * b2,
+                                                    y3 + half * b3, y4 + half * b4, y5 + half * b5), u1, u2, u3)
+            d0, d1, d2, d3, d4, d5 = rhs(t + dt, (y0 + dt * c0, y1 + dt * c1, y2 + dt * c2,
+                                                  y3 + dt * c3, y4 + dt * c4, y5 + dt * c5), u1, u2, u3)
+            y0 += sixth * (a0 + 2.0 * (b0 + c0) + d0)
+            y1 += sixth * (a1 + 2.0 * (b1 + c1) + d1)
+            y2 += sixth * (a2 + 2.0 * (b2 + c2) + d2)
+            y3 += sixth * (a3 + 2.0 * (b3 + c3) + d3)
+            y4 += sixth * (a4 + 2.0 * (b4 + c4) + d4)
+            y5 += sixth * (a5 + 2.0 * (b5 + c5) + d5)
+        y = [y0, y1, y2, y3, y4, y5]
         self.y = y
         self.t = t0 + h
         return y

@@ -43,7 +43,7 @@ from pythonfmu import Fmi2Slave
 from pythonfmu import Boolean as _PBoolean, Integer as _PInteger, Real as _PReal, String as _PString
 from pythonfmu.enums import Fmi2Status
 
-__all__ = ["Var", "vec", "vec3", "joints", "JOINT_UNITS", "FtSlave", "StepFailed", "check_range", "UNITS", "Fmi2Status"]
+__all__ = ["Var", "vec", "vec3", "joints", "span", "JOINT_UNITS", "FtSlave", "StepFailed", "check_range", "UNITS", "Fmi2Status"]
 
 _ISFINITE = math.isfinite
 
@@ -171,6 +171,15 @@ def joints(name: str, causality: str, quantity: str, *, start: Any = None,
     return [Var(f"{name}[{i}]", causality, start=starts[i - 1], unit=JOINT_UNITS[quantity][i - 1],
                 description=description.format(i=i) if description else None, **kw)
             for i in (1, 2, 3)]
+
+
+def span(vrs: Sequence[int]) -> slice:
+    """The slice of ``FtSlave.values`` holding these value references; they must be consecutive
+    (rows declared together), so that a block of inputs or outputs moves in one slice operation."""
+    vrs = list(vrs)
+    if vrs != list(range(vrs[0], vrs[0] + len(vrs))):
+        raise ValueError(f"value references {vrs} are not consecutive")
+    return slice(vrs[0], vrs[0] + len(vrs))
 
 
 def pairwise(outputs: str, inputs: str, n: int) -> Dict[str, List[str]]:

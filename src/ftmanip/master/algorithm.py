@@ -17,6 +17,8 @@ import ctypes
 import itertools
 from ctypes import byref
 
+_memmove = ctypes.memmove
+
 from .system import Component, System
 
 GAUSS_SEIDEL = "gauss-seidel"
@@ -144,7 +146,9 @@ class Slave:
     def read(self, t, full=True):
         n = len(self.out) if full else self.n_connected
         if n:
-            self.check(self._getReal(self._c, self.out_vr, n, self.out), "fmi2GetReal", t)
+            st = self._getReal(self._c, self.out_vr, n, self.out)
+            if st > 1:
+                self.check(st, "fmi2GetReal", t)
 
     def inputs(self, names):
         """(vr array, value array) for setting ``names`` with one call."""
@@ -155,7 +159,9 @@ class Slave:
         self.check(self._setReal(self._c, vr, len(vr), values), "fmi2SetReal", t)
 
     def do_step(self, t, h):
-        self.check(self._doStep(self._c, t, h, 1), "fmi2DoStep", t)
+        st = self._doStep(self._c, t, h, 1)
+        if st > 1:
+            self.check(st, "fmi2DoStep", t)
 
     def free(self):
         if self.dead:
@@ -174,20 +180,35 @@ class Slave:
 
 
 class _InputGroup:
-    """Inputs of one component set together: copies from source output arrays, then one call."""
+    """Inputs of one component set together: copied from the source output arrays in contiguous
+    runs (one memmove each), then set with one call."""
 
-    __slots__ = ("slave", "vr", "values", "copies")
+    __slots__ = ("slave", "vr", "values", "runs", "n")
 
     def __init__(self, slave: Slave, conns, slaves):
         self.slave = slave
         self.vr, self.values = slave.inputs([c.dst_var for c in conns])
-        self.copies = tuple((slaves[c.src].out, slaves[c.src].out_index[c.src_var]) for c in conns)
+        self.n = len(conns)
+        size = ctypes.sizeof(ctypes.c_double)
+        runs = []  # [dst index, src array, src index, length]
+        for i, c in enumerate(conns):
+            src = slaves[c.src].out
+            j = slaves[c.src].out_index[c.src_var]
+            last = runs[-1] if runs else None
+            if last and last[1] is src and last[0] + last[3] == i and last[2] + last[3] == j:
+                last[3] += 1
+            else:
+                runs.append([i, src, j, 1])
+        base = ctypes.addressof(self.values)
+        self.runs = tuple((base + i * size, ctypes.addressof(src) + j * size, n * size) for i, src, j, n in runs)
 
     def apply(self, t):
-        vals = self.values
-        for i, (src, j) in enumerate(self.copies):
-            vals[i] = src[j]
-        self.slave.write(self.vr, vals, t)
+        for dst, src, nbytes in self.runs:
+            _memmove(dst, src, nbytes)
+        slave = self.slave
+        st = slave._setReal(slave._c, self.vr, self.n, self.values)
+        if st > 1:
+            slave.check(st, "fmi2SetReal", t)
 
 
 def dependency_order(system: System) -> list[str]:
