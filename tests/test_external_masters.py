@@ -99,17 +99,14 @@ def test_ecos_is_fmpy_with_initial_outputs(ecos, fmpy_init):
         assert dmax(fmpy_init, ecos, s) == 0.0, s
 
 
-def test_ecos_is_our_jacobi_up_to_the_switch_step(ours, ecos):
-    """Before t_switch: 1e-15 / 1e-13 / 1e-11 (x / v / u; measured at 0.24 s).  Ecos' clock reads
-    0.2499999999999888 at step 2500, so its controller switches law one step (1e-4 s) later: the
-    first command difference is at t = 0.25, and x then differs by ~3e-3 (measured 2.9e-3)."""
+def test_ecos_is_our_jacobi(ours, ecos):
+    """Measured 1.3e-12 / 5.7e-12 / 1.1e-8 (x / v / u over 1 s): Ecos' float-sum clock (it reads
+    0.2499999999999888 at step 2500) differs from ours by ulps; the controller's switch (16) takes
+    times within 1 ns of t_switch as reached, so both switch at the same step."""
     j = ours["jacobi"]
-    assert dmax(ecos, j, "plant.x", 0.25) < 1e-14
-    assert dmax(ecos, j, "plant.v", 0.25) < 1e-12
-    assert dmax(ecos, j, "controller.u", 0.25) < 1e-9
-    du = np.abs(ecos["controller.u[1]"] - j["controller.u[1]"])
-    assert ecos["time"][np.argmax(du > 1e-6)] == 0.25
-    assert dmax(ecos, j, "plant.x") < 1e-2
+    assert dmax(ecos, j, "plant.x") < 1e-10
+    assert dmax(ecos, j, "plant.v") < 1e-10
+    assert dmax(ecos, j, "controller.u") < 1e-6
 
 
 def test_fmpy_starts_from_zero_inputs(ssp, ours, fmpy_init):

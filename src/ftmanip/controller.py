@@ -222,7 +222,7 @@ class FiniteTimeController:
             s = [w[0] + q[0], w[1] + q[1], w[2] + q[2]]
         tau_s = [q[0] - Phi[0], q[1] - Phi[1], q[2] - Phi[2]]
 
-        if t < P.t_switch:                                        # (16): tau' = c_tau
+        if t < P.t_switch - 1e-9:  # (16): tau' = c_tau; 1 ns slack for masters whose clock is a float sum
             xh0 = self.x_hold
             kp, kd = P.hold_kp, P.hold_kd
             tau = [kp[j] * (xh0[j] - x[j]) - kd[j] * vh[j] for j in range(3)]
