@@ -17,6 +17,7 @@ FTMANIP_BUILD_ENV = "FTMANIP_FMU_BUILDING"     # set by the builder while python
 FTMANIP_RUNTIME_FILES = (
     "__init__.py", "validation.py", "dynamics.py", "plant.py", "trajectory.py", "observers.py",
     "controller.py", "fmi/__init__.py", "fmi/slave.py", "fmi/_guard.py",
+    "fmi/_shim/fmi2_status_shim.c",  # not run from the bundle, but part of the FMU: staleness
 )
 
 

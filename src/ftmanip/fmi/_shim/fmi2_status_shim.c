@@ -60,6 +60,22 @@ typedef struct {
 
 static void* lib = NULL;
 
+/* Workaround for a pythonfmu 0.7.0 bug at process exit: its global std::shared_ptr<PyState> is
+   destroyed by a C++ static destructor (run by exit()), and later the library destructor
+   onLibraryUnload() -> finalizePythonInterpreter() (run by _dl_fini) assigns nullptr to the
+   destroyed pointer: a use after free that corrupts the heap; the process then aborts in a later
+   destructor ("corrupted double-linked list", SIGABRT, exit status 134) in about one run in four of
+   1000 instantiate/free cycles. Calling finalizePythonInterpreter() first, from an exit handler
+   registered right after the library was loaded (exit handlers run last in, first out, so before
+   the library's static destructors), empties the pointer: both later steps become no-ops. With a
+   Python host the PyState destructor only joins its (finished) thread; otherwise it runs the
+   Py_Finalize that onLibraryUnload would have run. */
+static void finalize_at_exit(void)
+{
+    void (*fin)(void) = lib ? (void (*)(void))dlsym(lib, "finalizePythonInterpreter") : NULL;
+    if (fin) fin();
+}
+
 static void* sym(const char* name)
 {
     if (!lib) {
@@ -73,6 +89,9 @@ static void* sym(const char* name)
         strcat(path, "pythonfmu-export.so");
         lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
         if (!lib) return NULL;
+        /* keep this shim mapped until exit (the importer may dlclose it), so the handler stays valid */
+        dlopen(info.dli_fname, RTLD_NOW | RTLD_NOLOAD | RTLD_NODELETE);
+        atexit(finalize_at_exit);
     }
     return dlsym(lib, name);
 }

@@ -1,0 +1,79 @@
+"""Wall time of the corrected scenario (10 s at its step, 1e5 macro steps) in every master, each
+in a fresh subprocess of this one run: our master (``ftmanip run``), the in-process reference
+(``ftmanip reference``), libcosim, fmpy's ``simulate_ssp`` and Ecos on the same .ssp.
+
+    python benchmarks/bench_masters.py [--stop-time 10] [--repeat 1]
+
+Prints a Markdown table (wall seconds of the run itself, without process start and imports;
+microseconds per macro step; ratio to our master).  Needs ``ftmanip build`` first.
+"""
+
+import argparse
+import json
+import os
+import platform
+import subprocess
+import sys
+
+RUN = {
+    "ftmanip run (our master, 3 FMUs)": "from ftmanip.master import simulate as f; f(SSP, stop_time=T)",
+    "ftmanip reference (in-process, no FMI)":
+        "from ftmanip import reference, scenarios; f = lambda: reference.simulate(scenarios.CORRECTED, stop_time=T)",
+    "libcosim (libcosimpy, pinned to one CPU)": "from ftmanip.external import run_libcosim as f; f(SSP, stop_time=T)",
+    "fmpy simulate_ssp": "from ftmanip.external import run_fmpy_ssp as f; f(SSP, stop_time=T)",
+    "Ecos (ecospy, pinned to one CPU)": "from ftmanip.external import run_ecos as f; f(SSP, stop_time=T)",
+}
+
+CHILD = """
+import json, sys, time
+SSP, T = sys.argv[1], float(sys.argv[2])
+{setup}
+t0 = time.perf_counter()
+{call}
+print(json.dumps(time.perf_counter() - t0))
+"""
+
+
+def child_source(stmt):
+    # "from X import f; f(args)" or "...; f = lambda: ...": import outside the timed part
+    setup, call = stmt.rsplit(";", 1)
+    call = call.strip()
+    if call.startswith("f = lambda:"):
+        setup, call = stmt, "f()"
+    return CHILD.format(setup=setup.strip(), call=call)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--stop-time", type=float, default=10.0)
+    ap.add_argument("--step", type=float, default=1e-4, help="only for the per-step figure (the SSP's step)")
+    ap.add_argument("--repeat", type=int, default=1, help="best of N runs per master")
+    ap.add_argument("--ssp", default="ssp/Manipulator_corrected.ssp")
+    a = ap.parse_args()
+    steps = round(a.stop_time / a.step)
+    rows = []
+    for name, stmt in RUN.items():
+        best = None
+        for _ in range(a.repeat):
+            p = subprocess.run([sys.executable, "-c", child_source(stmt), a.ssp, str(a.stop_time)],
+                               capture_output=True, text=True)
+            if p.returncode != 0:
+                err = (p.stderr.strip().splitlines() or ["failed"])[-1]
+                best = err
+                break
+            wall = json.loads(p.stdout.strip().splitlines()[-1])
+            best = wall if best is None else min(best, wall)
+        rows.append((name, best))
+    ours = rows[0][1]
+    print(f"{platform.node()}: {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, "
+          f"Python {platform.python_version()}; {a.stop_time:g} s simulated, {steps} macro steps, best of {a.repeat}\n")
+    print("| master | wall (s) | us per macro step | ratio to our master |\n|---|---|---|---|")
+    for name, wall in rows:
+        if isinstance(wall, str):
+            print(f"| {name} | failed: {wall} | | |")
+        else:
+            print(f"| {name} | {wall:.2f} | {1e6 * wall / steps:.1f} | {wall / ours:.2f} |")
+
+
+if __name__ == "__main__":
+    main()
