@@ -421,21 +421,64 @@ def test_plant_conserves_energy_without_gravity_disturbance_and_torque(make):
 
 
 # ================================================================================ controller
-def test_controller_variable_communication_steps(make):
-    """Alternating 1e-4 / 2e-4 s steps in the closed loop: finite, u equal to the library's at every
-    point, tracking error decreasing after the start-up switch."""
-    plant, ctrl, traj = corrected_loop(make)
-    rec = []
-    steps = [1e-4 if k % 2 == 0 else 2e-4 for k in range(round(1.5 / 1.5e-4))]
-    t = loop(plant, ctrl, traj, 0.0, steps, mirror=Law(CORRECTED.controller), record=rec)
-    assert abs(t - 1.5) < 1e-9
+@pytest.fixture(scope="module")
+def variable_step_run(models):
+    """Corrected scenario, closed loop over 1.5 s with communication steps alternating 1e-4 / 2e-4 s;
+    the controller FMU's u is checked against the library's at every point."""
+    insts = [Inst(models[n], f"vs_{n}") for n in NAMES]
+    try:
+        plant, ctrl, traj = insts
+        for inst, comp in ((plant, "plant"), (ctrl, "controller"), (traj, "trajectory")):
+            assert inst.init(corrected(comp)) == OK, inst.log.text()
+        rec = []
+        steps = [1e-4 if k % 2 == 0 else 2e-4 for k in range(round(1.5 / 1.5e-4))]
+        t = loop(plant, ctrl, traj, 0.0, steps, mirror=Law(CORRECTED.controller), record=rec)
+    finally:
+        for i in insts:
+            i.free()
     tt = np.array([r[0] for r in rec])
-    e = np.linalg.norm(np.array([r[1] for r in rec]) - np.array([r[2] for r in rec]), axis=1)
-    outs = np.array([r[4] + r[5] for r in rec])
+    ej = np.abs(np.array([r[1] for r in rec]) - np.array([r[2] for r in rec]))
+    return t, tt, ej, np.array([r[4] + r[5] for r in rec])
+
+
+def test_controller_variable_communication_steps(variable_step_run):
+    """Alternating 1e-4 / 2e-4 s steps: finite, u equal to the library's at every point (in the
+    fixture), tracking error decreasing after the start-up switch (t_switch = 0.25 s)."""
+    t, tt, ej, outs = variable_step_run
+    assert abs(t - 1.5) < 1e-9
     assert np.isfinite(outs).all()
-    early = e[(tt >= 0.3) & (tt < 0.4)].max()
-    late = e[tt >= 1.4].max()
-    assert late < 0.8 * early, (early, late)
+    e = np.linalg.norm(ej, axis=1)
+    windows = [e[(tt >= a) & (tt < a + 0.1)].max() for a in (0.3, 0.6, 0.9, 1.2, 1.4)]
+    assert all(b < a for a, b in zip(windows, windows[1:])), windows
+    assert windows[-1] < 0.9 * windows[0], windows
+    assert ej[tt >= 1.4, 0].max() < 0.5 * ej[(tt >= 0.3) & (tt < 0.4), 0].max()   # joint 1
+
+
+def _library_loop(steps):
+    from ftmanip.plant import Plant
+    from ftmanip.trajectory import Trajectory
+
+    P, C, T = Plant(CORRECTED.plant), Law(CORRECTED.controller), Trajectory(CORRECTED.trajectory)
+    t, rec = 0.0, []
+    for h in steps:
+        xd, vd, ad = T.evaluate(t)
+        u = C.output(t, P.y[:3], xd, vd, ad)
+        C.advance(h)
+        P.step(t, h, u)
+        t += h
+        rec.append((t, [abs(a - b) for a, b in zip(P.y[:3], T.evaluate(t)[0])]))
+    return np.array([r[0] for r in rec]), np.array([r[1] for r in rec])
+
+
+@pytest.mark.xfail(strict=True, reason="ftmanip bug (library, not the FMU): with the implicit discretisation "
+                   "(corrected scenario) alternating 1e-4/2e-4 s steps track much worse than a fixed 1.5e-4 s "
+                   "step: joint 2 error 1.9 rad instead of 0.78 rad at t = 1.4-1.5 s (explicit: no such effect)")
+def test_controller_variable_steps_track_like_fixed_steps(variable_step_run):
+    t, tt, ej, outs = variable_step_run
+    ft, fe = _library_loop([1.5e-4] * 10000)
+    got = ej[tt >= 1.4].max(axis=0)
+    ref = fe[(ft >= 1.4) & (ft < 1.5)].max(axis=0)
+    assert np.all(got < 1.25 * ref + 0.02), (got, ref)
 
 
 def test_controller_output_follows_inputs_set_at_the_communication_point(make):
@@ -518,7 +561,8 @@ def test_state_controller_in_closed_loop(make):
     st = json.loads(bytes(ctrl.fmu.serializeFMUstate(s := ctrl.fmu.getFMUstate())).decode())
     ctrl.fmu.freeFMUstate(s)
     inner = st["internal"]
-    assert inner["started"] and all(any(abs(q) > 1e-6 for q in inner[k]) for k in ("q", "taud_f", "taud_r"))
+    # (q, s and w are exactly 0 while the implicit discretisation holds the sliding mode)
+    assert inner["started"] and all(any(abs(q) > 1e-6 for q in inner[k]) for k in ("taud_f", "taud_r"))
     assert all(any(abs(q) > 1e-6 for q in v) for v in inner["vobs"].values() if isinstance(v, list))
     assert any(abs(q) > 1e-6 for q in inner["dobs"]["z"])
 

@@ -60,34 +60,24 @@ def joint1_sweep(margins=(-10.0, -5.0, -2.0, -1.0, 0.0, 1.0, 5.0, 20.0)):
     return rows
 
 
-def error_vs_step(steps=(1e-3, 5e-4, 2e-4, 1e-4, 5e-5), scenario: Scenario = CORRECTED):
+def error_vs_step(steps=(1e-3, 5e-4, 2e-4, 1e-4, 5e-5), scenario: Scenario = CORRECTED, fine: float = 2.5e-5):
     """Rows (h, tracking max on [8.5, 10], velocity max t >= 5, disturbance mean t >= 2,
-    microseconds per step of the in-process loop, diverged_at)."""
+    max over t of |x - x_fine| against the run at h = ``fine`` (1 ms grid), microseconds per step
+    of the in-process loop, diverged_at)."""
+    r_fine = run(scenario, step=fine)[0]
+    x_fine = np.column_stack([r_fine[f"plant.x[{j}]"] for j in (1, 2, 3)])
     rows = []
     for h in steps:
-        _, s, t_div, wall = run(scenario, step=h, output_interval=max(1e-3, h))
+        r, s, t_div, wall = run(scenario, step=h, output_interval=max(1e-3, h))
         us = 1e6 * wall / round(scenario.stop_time / h)
         if s is None:
-            rows.append((h, math.nan, math.nan, math.nan, us, t_div))
-        else:
-            rows.append((h, max(s.tracking_max), max(s.velocity_max), max(s.disturbance_mean), us, None))
+            rows.append((h, math.nan, math.nan, math.nan, math.nan, us, t_div))
+            continue
+        every = round(max(1e-3, h) / 1e-3)
+        x = np.column_stack([r[f"plant.x[{j}]"] for j in (1, 2, 3)])
+        dev = float(np.abs(x - x_fine[::every][: len(x)]).max())
+        rows.append((h, max(s.tracking_max), max(s.velocity_max), max(s.disturbance_mean), dev, us, None))
     return rows
-
-
-def energy_drift(c32_as_printed: bool, T: float = 5.0, h: float = 1e-3) -> float:
-    """E1: max |E(t) - E(0)| in free motion (g = 0, no disturbance, u = 0) from x = [0.1, 0.3, 1.0],
-    v = [0, 2, -3]."""
-    from .dynamics import ManipulatorParams
-    from .plant import DisturbanceParams, Plant, PlantParams
-
-    plant = Plant(PlantParams(ManipulatorParams(g=0.0), DisturbanceParams(0.0, 0.0, 0.0, 0.0),
-                              x0=(0.1, 0.3, 1.0), v0=(0.0, 2.0, -3.0)), c32_as_printed=c32_as_printed)
-    e0 = plant.energy()
-    worst = 0.0
-    for k in range(round(T / h)):
-        plant.step(k * h, h, (0.0, 0.0, 0.0))
-        worst = max(worst, abs(plant.energy() - e0))
-    return worst
 
 
 ABLATIONS = {
@@ -137,13 +127,14 @@ def markdown(name: str) -> str:
                              f"{_fmt(max(s.tracking_max))} | {_fmt(max(s.velocity_max))} | {_fmt(max(s.disturbance_mean))} |")
         return "\n".join(lines)
     if name == "step":
-        lines = ["| h (s) | max abs(x - xd), t >= 8.5 | max abs(v_hat - v), t >= 5 | mean abs(taud_hat - tau_d), t >= 2 | us per step |",
-                 "|---|---|---|---|---|"]
-        for h, e, v, d, us, t_div in error_vs_step():
+        lines = ["| h (s) | max abs(x - xd), t >= 8.5 | max abs(v_hat - v), t >= 5 | mean abs(taud_hat - tau_d), t >= 2 "
+                 "| max abs(x - x(h = 2.5e-5)) | us per step |",
+                 "|---|---|---|---|---|---|"]
+        for h, e, v, d, dev, us, t_div in error_vs_step():
             if t_div is not None:
-                lines.append(f"| {h:g} | diverged at t = {t_div:.4g} s | | | {us:.1f} |")
+                lines.append(f"| {h:g} | diverged at t = {t_div:.4g} s | | | | {us:.1f} |")
             else:
-                lines.append(f"| {h:g} | {_fmt(e)} | {_fmt(v)} | {_fmt(d)} | {us:.1f} |")
+                lines.append(f"| {h:g} | {_fmt(e)} | {_fmt(v)} | {_fmt(d)} | {_fmt(dev)} | {us:.1f} |")
         return "\n".join(lines)
     if name == "ablation":
         lines = ["| undone | what runs instead | max abs(x - xd), t >= 8.5 | max abs(v_hat - v), t >= 5 | mean abs(taud_hat - tau_d), t >= 2 | targets |",

@@ -124,7 +124,12 @@ def build_fmu(script: Path, dest_dir: Path, project_files: Sequence[Path] = (), 
     default_experiment: (start, stop, step) written to DefaultExperiment (overrides the class's).
     shim: put the status shim in front of the linux64 pythonfmu binary (needs gcc).
     """
+    import pythonfmu
     from pythonfmu import FmuBuilder
+
+    if not (Path(pythonfmu.__file__).parent / "resources" / "binaries").is_dir():
+        raise RuntimeError(f"pythonfmu was imported from {Path(pythonfmu.__file__).parent}, a copy bundled in an "
+                           "FMU (no binaries): build FMUs in a process that imports pythonfmu before loading FMUs")
 
     script = Path(script).resolve()
     dest_dir = Path(dest_dir)

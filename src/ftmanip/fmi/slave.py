@@ -567,13 +567,17 @@ class FtSlave(Fmi2Slave):
         try:
             if state.get("invalid") or len(state["values"]) != len(self.values):
                 raise ValueError("FMU state is invalid or belongs to another model")
-            self.values[:] = state["values"]
+            saved = state["values"]
+            rebuild = state["phase"] >= 2 and (
+                not self._set_up or any(self.values[i] != saved[i] for i in self._spec.parameters))
+            self.values[:] = saved
             self._phase = state["phase"]
             self._time = state["time"]
             self._tuned = state["tuned"]
-            if state["phase"] >= 2 and not self._set_up:
+            if rebuild:
                 # restoring into an instance that was never initialised (e.g. a fresh instance after
-                # fmi2DeSerializeFMUstate): build the model from the saved parameters first
+                # fmi2DeSerializeFMUstate) or was set up with other parameters: build the model
+                # from the saved parameters first
                 self.setup()
                 self._set_up = True
                 self.values[:] = state["values"]
