@@ -15,6 +15,19 @@ SSP_DIR = ROOT / "ssp"
 FMU_NAMES = ("Manipulator3DOF", "FiniteTimeController", "ReferenceTrajectory")
 
 
+DIGEST_PREFIX = b"ftmanip inputs sha256="
+
+
+def stored_digest(path) -> str | None:
+    """The inputs digest an archive (.ssp, container .fmu) was built from, kept in its zip comment."""
+    try:
+        with zipfile.ZipFile(path) as z:
+            c = z.comment
+    except (OSError, zipfile.BadZipFile):
+        return None
+    return c[len(DIGEST_PREFIX):].decode() if c.startswith(DIGEST_PREFIX) else None
+
+
 def _require_checkout():
     if not (FMU_DIR / FMU_NAMES[0] / f"{FMU_NAMES[0]}.py").is_file():
         raise OSError(f"{FMU_DIR}: FMU sources not found (ftmanip build needs a source checkout, "

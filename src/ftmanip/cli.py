@@ -41,6 +41,17 @@ def _positive_float(text):
     return v
 
 
+def _run_options(p, defaults_from: str, output: str):
+    """Options shared by ``reference`` and ``run``."""
+    p.add_argument("--stop-time", type=_positive_float, help=f"simulated time in s (default: {defaults_from})")
+    p.add_argument("--step", type=_positive_float, help=f"communication/sample step h in s (default: {defaults_from})")
+    p.add_argument("--output-interval", type=_positive_float, default=1e-3, help="recording interval in s (default 1e-3)")
+    p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), default="gauss-seidel",
+                   help="gauss-seidel (default): u(t_k) from x(t_k); jacobi: the command one step late")
+    p.add_argument("--output", default=output, help=f"CSV file to write (default {output})")
+    p.add_argument("--plot", metavar="DIR", help="also draw the figures into DIR")
+
+
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="ftmanip",
@@ -54,11 +65,7 @@ def parser() -> argparse.ArgumentParser:
              "Run the closed loop in one process: the plant integrated over each step with the command "
              "held, the controller updated once per step. Writes a CSV with the co-simulation's column names.")
     r.add_argument("--scenario", default="corrected", help="corrected (default) or paper")
-    r.add_argument("--stop-time", type=_positive_float, help="simulated time in s (default: the scenario's, 10)")
-    r.add_argument("--step", type=_positive_float, help="communication/sample step h in s (default: the scenario's)")
-    r.add_argument("--output-interval", type=_positive_float, default=1e-3, help="recording interval in s (default 1e-3)")
-    r.add_argument("--output", default="results/reference.csv", help="CSV file to write")
-    r.add_argument("--plot", metavar="DIR", help="also draw the figures into DIR")
+    _run_options(r, "the scenario's", "results/reference.csv")
 
     pl = _sub(subs, "plot", "draw the paper-like figures from a results CSV",
               "Draw Fig. 3 (v_hat vs v), Fig. 4 (taud_hat vs tau_d), Fig. 5 (x vs x_d), the tracking error "
@@ -80,12 +87,7 @@ def parser() -> argparse.ArgumentParser:
               "Co-simulate an SSP (default: the corrected scenario, built if missing) with the ftmanip master "
               "algorithm and write the results as CSV.")
     ru.add_argument("ssp", nargs="?", help="the .ssp file (default: ssp/Manipulator_corrected.ssp)")
-    ru.add_argument("--stop-time", type=_positive_float, help="default: the SSP's DefaultExperiment")
-    ru.add_argument("--step", type=_positive_float, help="default: the step recorded in the SSP")
-    ru.add_argument("--output-interval", type=_positive_float, default=1e-3, help="recording interval in s (default 1e-3)")
-    ru.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), default="gauss-seidel")
-    ru.add_argument("--output", default="results/corrected.csv", help="CSV file to write")
-    ru.add_argument("--plot", metavar="DIR", help="also draw the figures into DIR")
+    _run_options(ru, "the SSP's", "results/corrected.csv")
 
     v = _sub(subs, "validate", "validate FMUs and SSPs",
              "Check FMUs (fmpy validate, fmutool -check, ftmanip's own checks) and SSPs (XSD schemas, "
@@ -113,8 +115,10 @@ def _print_summary(result):
 
     s = summarize(result)
     fmt = lambda v: "not reached" if v is None else f"{v:.3f} s"  # noqa: E731
+    tail = ("run shorter than 8.5 s" if result["time"][-1] < 8.5 else
+            "max |x - xd| for t >= 8.5 s: " + ", ".join(f"{e:.2e}" for e in s.tracking_max))
     print(f"converged (thresholds {THRESHOLDS}, held to the end): Ta {fmt(s.Ta)}, Tc {fmt(s.Tc)}, "
-          f"Ttol {fmt(s.Ttol)}; max |x - xd| for t >= 8.5 s: " + ", ".join(f"{e:.2e}" for e in s.tracking_max))
+          f"Ttol {fmt(s.Ttol)}; {tail}")
 
 
 def cmd_reference(a):
@@ -122,7 +126,7 @@ def cmd_reference(a):
 
     sc = scenarios.get(a.scenario)
     try:
-        result = reference.simulate(sc, a.stop_time, a.step, a.output_interval, progress=True)
+        result = reference.simulate(sc, a.stop_time, a.step, a.output_interval, progress=True, algorithm=a.algorithm)
     except reference.Diverged as exc:
         _write(exc.result, a.output, a.plot)
         raise CliError(str(exc)) from None

@@ -26,7 +26,7 @@ import tempfile
 import zipfile
 from pathlib import Path
 
-from .build import FMU_DIR
+from .build import DIGEST_PREFIX, FMU_DIR, stored_digest
 
 NAME = "ClosedLoop"
 # Gauss-Seidel order of the container (each FMU: set inputs, doStep, get outputs, in this order).
@@ -43,7 +43,6 @@ EXPOSED_PARAMETERS = (
 )
 # Unconnected inputs exposed as container inputs (component, variable).
 EXPOSED_INPUTS = tuple(("plant", f"tau_ext[{j}]") for j in (1, 2, 3))
-_COMMENT = b"ftmanip-container inputs sha256="
 _FORMAT = 1  # bump when the container layout built here changes
 
 
@@ -84,15 +83,6 @@ def _inputs_digest(scenario, fmu_dir: Path) -> str:
     for comp, f in sorted(_fmu_files().items()):
         h.update(f"\0{comp}\0".encode() + hashlib.sha256((fmu_dir / f).read_bytes()).digest())
     return h.hexdigest()
-
-
-def stored_digest(path) -> str | None:
-    try:
-        with zipfile.ZipFile(path) as z:
-            c = z.comment
-    except (OSError, zipfile.BadZipFile):
-        return None
-    return c[len(_COMMENT):].decode() if c.startswith(_COMMENT) else None
 
 
 def container_is_current(path=None, fmu_dir=FMU_DIR) -> bool:
@@ -157,7 +147,7 @@ def make_container(dest, scenario=None, fmu_dir=FMU_DIR, order=ORDER, output_ste
             _set_output_step(built, output_step)
         digest = _inputs_digest(scenario, fmu_dir)
         tmp_out = dest.with_suffix(".fmu.tmp")
-        _rezip(built, tmp_out, _COMMENT + digest.encode())
+        _rezip(built, tmp_out, DIGEST_PREFIX + digest.encode())
         tmp_out.replace(dest)
     return dest
 

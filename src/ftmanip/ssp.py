@@ -26,7 +26,7 @@ from functools import lru_cache
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
-from .build import FMU_DIR, SSP_DIR
+from .build import DIGEST_PREFIX, FMU_DIR, SSP_DIR, stored_digest
 from .controller import DISCRETIZATIONS, VELOCITY_OBSERVERS
 from .scenarios import SCENARIOS
 
@@ -37,7 +37,6 @@ CHOICES = {"velocity_observer": VELOCITY_OBSERVERS, "discretization": DISCRETIZA
 WIRING = [("trajectory", "xd", "controller"), ("trajectory", "vd", "controller"),
           ("trajectory", "ad", "controller"), ("plant", "x", "controller"), ("controller", "u", "plant")]
 CONNECTIONS = [(a, f"{v}[{j}]", b, f"{v}[{j}]") for a, v, b in WIRING for j in (1, 2, 3)]
-_COMMENT = b"ftmanip-ssp inputs sha256="
 
 NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
       "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
@@ -149,15 +148,6 @@ def write_sources(dest=SSP_DIR) -> list[Path]:
 
 # --- archives ----------------------------------------------------------------------------------
 
-def _stored_digest(path: Path):
-    try:
-        with zipfile.ZipFile(path) as z:
-            c = z.comment
-    except (OSError, zipfile.BadZipFile):
-        return None
-    return c[len(_COMMENT):].decode() if c.startswith(_COMMENT) else None
-
-
 def build_ssps(force: bool = False):
     """Yield (path, built) for ssp/Manipulator_<scenario>.ssp; rebuilds when the SSD, an SSV or an
     FMU changed (sha256 of all inputs kept in the zip comment)."""
@@ -175,14 +165,14 @@ def build_ssps(force: bool = False):
         for arc, b in data.items():
             h.update(arc.encode() + b"\0" + hashlib.sha256(b).digest())
         out = SSP_DIR / f"{ssp_name(sc)}.ssp"
-        if not force and _stored_digest(out) == h.hexdigest():
+        if not force and stored_digest(out) == h.hexdigest():
             yield out, False
             continue
         tmp = out.with_suffix(".ssp.tmp")
         with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
             for arc, b in data.items():
                 z.writestr(zipfile.ZipInfo(arc, (1980, 1, 1, 0, 0, 0)), b, zipfile.ZIP_DEFLATED)
-            z.comment = _COMMENT + h.hexdigest().encode()
+            z.comment = DIGEST_PREFIX + h.hexdigest().encode()
         tmp.replace(out)
         yield out, True
 
