@@ -60,10 +60,10 @@ def bench(name, unzip, h, steps, repeats):
     t_do, t_all = [], []
     for r in range(repeats):
         s, vr = instance(name, unzip, scenario_parameters(CORRECTED)[comp])
-        vx, vu, vref = [vr[n] for n in X], [vr[n] for n in U], [vr[n] for n in REF]
+        pick = lambda names: [vr[n] for n in names if n in vr]  # noqa: E731
+        vx, vu, vref = pick(X), pick(U), pick(REF)
         vin = vx + vref
         do = 0.0
-        t = r * steps * h  # fresh instance per repeat, time from 0 would be the same work
         t = 0.0
         t0 = time.perf_counter()
         for k in range(steps):

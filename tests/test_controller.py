@@ -149,3 +149,23 @@ def test_parameter_validation_names_parameter_value_and_range(changes, words):
     msg = str(exc.value)
     for w in words:
         assert w in msg, (w, msg)
+
+
+@pytest.mark.parametrize("pattern", [(1e-4, 2e-4), (2e-4, 1e-4, 1e-4)])
+def test_variable_sample_steps_track_like_fixed_ones(pattern):
+    """The implicit super-twisting velocity is extrapolated with the actual spacing of its last two
+    midpoint velocities: alternating steps track as well as a fixed step (10 s, corrected)."""
+    plant, ctrl, traj = Plant(CORRECTED.plant), FiniteTimeController(CORRECTED.controller), Trajectory()
+    t, k, worst = 0.0, 0, 0.0
+    while t < 10.0 - 1e-12:
+        h = pattern[k % len(pattern)]
+        x = plant.y[0:3]
+        xd = traj.evaluate(t)
+        ctrl.output(t, x, *xd)
+        if t >= 8.5:
+            worst = max(worst, max(abs(x[j] - xd[0][j]) for j in range(3)))
+        plant.step(t, h, ctrl.u)
+        ctrl.advance(h)
+        t += h
+        k += 1
+    assert worst < 2e-3

@@ -470,9 +470,6 @@ def _library_loop(steps):
     return np.array([r[0] for r in rec]), np.array([r[1] for r in rec])
 
 
-@pytest.mark.xfail(strict=True, reason="ftmanip bug (library, not the FMU): with the implicit discretisation "
-                   "(corrected scenario) alternating 1e-4/2e-4 s steps track much worse than a fixed 1.5e-4 s "
-                   "step: joint 2 error 1.9 rad instead of 0.78 rad at t = 1.4-1.5 s (explicit: no such effect)")
 def test_controller_variable_steps_track_like_fixed_steps(variable_step_run):
     t, tt, ej, outs = variable_step_run
     ft, fe = _library_loop([1.5e-4] * 10000)

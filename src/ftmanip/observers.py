@@ -204,13 +204,15 @@ class ImplicitSuperTwistingObserver(_State):
         m_k = m_{k-1} + h (F + lambda2 S_k),   e_k = x_k - x_hat_k,  S_k in Sgn(e_k)
 
     solved in closed form.  On the sliding set m_k is the backward difference of x, i.e. the
-    velocity at t_k - h/2; the estimate published at t_k is v_hat_k = m_k + (h/2)(F + lambda2
-    S_k), second-order accurate.  (A trapezoidal x_hat' instead has a pole at z = -1 and rings.)  ``correct(x_k)`` at the sample (direct feedthrough from the measured
+    velocity at the middle of the last step; the estimate published at t_k extrapolates the last
+    two of them to t_k: v_hat_k = m_k + h_{k-1} (m_k - m_{k-1}) / (h_{k-1} + h_{k-2}), exact for
+    a constant acceleration and so second-order accurate, also for varying steps.  (A trapezoidal
+    x_hat' instead has a pole at z = -1 and rings.)  ``correct(x_k)`` at the sample (direct feedthrough from the measured
     x_k), ``predict(h, F)`` after it.
     """
 
-    __slots__ = ("lam1", "lam2", "x_hat", "v_hat", "m", "F", "x_pred", "v_pred", "h")
-    STATE = ("x_hat", "v_hat", "m", "F", "x_pred", "v_pred", "h")
+    __slots__ = ("lam1", "lam2", "x_hat", "v_hat", "m", "m_prev", "F", "x_pred", "v_pred", "h", "h_prev")
+    STATE = ("x_hat", "v_hat", "m", "m_prev", "F", "x_pred", "v_pred", "h", "h_prev")
 
     def __init__(self, L, x_hat0, v_hat0):
         self.lam1 = [1.5 * _sqrt(Lj) for Lj in L]
@@ -218,17 +220,19 @@ class ImplicitSuperTwistingObserver(_State):
         self.x_hat = list(x_hat0)
         self.v_hat = list(v_hat0)
         self.m = list(v_hat0)
+        self.m_prev = list(v_hat0)
         self.F = [0.0, 0.0, 0.0]
         self.x_pred = list(x_hat0)
         self.v_pred = list(v_hat0)
         self.h = 0.0  # step since the last correction (0: nothing to correct yet)
+        self.h_prev = 0.0  # the step before it (0: none yet)
 
     def correct(self, x):
         h = self.h
         if h == 0.0:
             return
         xh, vh, xp, vp = self.x_hat, self.v_hat, self.x_pred, self.v_pred
-        m, F = self.m, self.F
+        m, F, mp, hp = self.m, self.F, self.m_prev, self.h_prev
         for j in range(3):
             a = x[j] - xp[j]
             k1 = h * self.lam1[j]
@@ -242,11 +246,16 @@ class ImplicitSuperTwistingObserver(_State):
                 e = S * r * r
             xh[j] = x[j] - e
             m[j] = vp[j] + h * self.lam2[j] * S
-            vh[j] = m[j] + 0.5 * h * (F[j] + self.lam2[j] * S)
+            if hp > 0.0:
+                vh[j] = m[j] + h * (m[j] - mp[j]) / (h + hp)
+            else:  # first step: no earlier midpoint, use the step's own acceleration
+                vh[j] = m[j] + 0.5 * h * (F[j] + self.lam2[j] * S)
 
     def predict(self, h, x, f, pu, model=None):
         xh, vh = self.x_hat, self.v_hat
         m, hh = self.m, h * h
+        self.m_prev = list(m)
+        self.h_prev = self.h
         F = self.F = [f[j] + pu[j] for j in range(3)]
         self.x_pred = [xh[j] + h * m[j] + hh * F[j] for j in range(3)]
         self.v_pred = [m[j] + h * F[j] for j in range(3)]
