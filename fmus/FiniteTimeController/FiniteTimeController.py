@@ -41,7 +41,8 @@ class FiniteTimeController(FtSlave):
         *joints("x_hat", "output", "position", description="velocity observer's position estimate, joint {i}"),
         *joints("v_hat", "output", "velocity", description="velocity estimate of joint {i}"),
         *joints("taud_hat", "output", "force", description="filtered disturbance estimate of joint {i}"),
-        *joints("s", "output", "acceleration", description="sliding variable s of (11), joint {i}"),
+        *joints("s", "output", "none", description="sliding variable s = w + Phi + tau_s of (11)/(22), joint {i} "
+                "(no unit: as printed it adds w, a velocity, to tau_s, an acceleration)"),
         *joints("omega", "output", "velocity", description="disturbance-observer variable w = z - e_v of (9), joint {i}"),
         _p("m1", "kg", "internal model: mass of link 1 (> 0)", min=0.0),
         _p("m2", "kg", "internal model: mass of link 2 (> 0)", min=0.0),
