@@ -1,6 +1,6 @@
 """Cost of one communication step of each FMU through fmpy's FMU2Slave (microseconds per step).
 
-    /work/venv/bin/python benchmarks/bench_fmus.py [--steps 2000] [--repeats 5]
+    python benchmarks/bench_fmus.py [--steps 2000] [--repeats 5]
 
 Per step the closed-loop-relevant calls are made, as a Gauss-Seidel master does them:
   plant:       setReal(u[1..3]); doStep; getReal(x[1..3])

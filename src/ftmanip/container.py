@@ -1,7 +1,7 @@
 """fmus/ClosedLoop.fmu: the corrected scenario's closed loop as one FMI 2.0 co-simulation FMU.
 
 A container FMU built with fmu-manipulation-toolbox's ``FMUContainer`` API (see
-/work/notes/container.md and fmus/ClosedLoop/readme.md) holding the three FMUs of fmus/:
+docs/notes/container.md and fmus/ClosedLoop/readme.md) holding the three FMUs of fmus/:
 
 * the 15 links are ``ftmanip.ssp.CONNECTIONS`` (the same table that writes the SSD);
 * every parameter of ``ftmanip.ssp.scenario_parameters(CORRECTED)`` is a start value of its

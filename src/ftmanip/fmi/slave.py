@@ -18,7 +18,7 @@ A concrete FMU slave declares its whole interface in ONE table and implements tw
         def setup(self): ...       # at fmi2ExitInitializationMode; may raise ValueError
         def step(self, t, h): ...  # read inputs / write outputs through self.values[vr]
 
-Status mapping (see /work/notes/fmi-glue.md): pythonfmu 0.7.0 itself can only return fmi2OK,
+Status mapping (see docs/notes/fmi-glue.md): pythonfmu 0.7.0 itself can only return fmi2OK,
 fmi2Discard (do_step returned False) or fmi2Fatal (any Python exception, after which the C++
 wrapper has already released the Python instance). This base therefore never lets an
 exception escape; it logs failures with the wanted status (error/discard) and returns False
