@@ -188,6 +188,7 @@ def cmd_validate(a):
         print(f)
     if findings:
         raise SystemExit(1)
+    print("no problems found")
 
 
 def _one_line(exc) -> str:
