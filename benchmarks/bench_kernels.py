@@ -23,7 +23,6 @@ def best_us(stmt, number):
 def main():
     m = ManipulatorModel()
     x, v, tau, td = [0.1, 0.3, 1.0], [0.2, 2.0, -3.0], [30.0, 0.5, -0.2], [1.0, 1.0, 1.0]
-    M = np.array(m.mass_matrix(x))
 
     def numpy_forward():
         Mx = np.array(m.mass_matrix(x))

@@ -2,7 +2,6 @@
 ftmanip.fmi.build and run through fmpy. Module-scoped builds keep this fast (~few s)."""
 import ctypes
 import math
-import os
 import random
 import re
 import shutil

@@ -26,7 +26,7 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFr
 from fmpy.fmi1 import calloc, free  # noqa: E402
 from fmpy.util import read_csv  # noqa: E402
 
-from ftmanip.build import FMU_DIR, ROOT, fmu_path  # noqa: E402
+from ftmanip.build import ROOT, fmu_path  # noqa: E402
 from ftmanip.controller import ControllerParams, FiniteTimeController as Law  # noqa: E402
 from ftmanip.dynamics import ManipulatorModel  # noqa: E402
 from ftmanip.fmi import readme as rd  # noqa: E402

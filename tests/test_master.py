@@ -2,13 +2,11 @@
 errors for bad SSPs and FMU failures, Ctrl-C keeps the results."""
 
 import re
-import shutil
 import signal
 import subprocess
 import sys
 import time
 import zipfile
-from pathlib import Path
 
 import numpy as np
 import pytest

@@ -252,7 +252,7 @@ class ImplicitSuperTwistingObserver(_State):
                 vh[j] = m[j] + 0.5 * h * (F[j] + self.lam2[j] * S)
 
     def predict(self, h, x, f, pu, model=None):
-        xh, vh = self.x_hat, self.v_hat
+        xh = self.x_hat
         m, hh = self.m, h * h
         self.m_prev = list(m)
         self.h_prev = self.h

@@ -11,7 +11,6 @@ import numpy as np
 
 from . import metrics, reference
 from .scenarios import CORRECTED, PAPER, Scenario
-from .trajectory import Trajectory
 
 
 def replace_controller(scenario: Scenario, **changes) -> Scenario:
@@ -78,6 +77,22 @@ def error_vs_step(steps=(1e-3, 5e-4, 2e-4, 1e-4, 5e-5), scenario: Scenario = COR
         dev = float(np.abs(x - x_fine[::every][: len(x)]).max())
         rows.append((h, max(s.tracking_max), max(s.velocity_max), max(s.disturbance_mean), dev, us, None))
     return rows
+
+
+def energy_drift(c32_as_printed: bool, T: float = 5.0, h: float = 1e-3) -> float:
+    """E1: max |E(t) - E(0)| in free motion (g = 0, no disturbance, u = 0) from x = [0.1, 0.3, 1.0],
+    v = [0, 2, -3]."""
+    from .dynamics import ManipulatorParams
+    from .plant import DisturbanceParams, Plant, PlantParams
+
+    plant = Plant(PlantParams(ManipulatorParams(g=0.0), DisturbanceParams(0.0, 0.0, 0.0, 0.0),
+                              x0=(0.1, 0.3, 1.0), v0=(0.0, 2.0, -3.0)), c32_as_printed=c32_as_printed)
+    e0 = plant.energy()
+    worst = 0.0
+    for k in range(round(T / h)):
+        plant.step(k * h, h, (0.0, 0.0, 0.0))
+        worst = max(worst, abs(plant.energy() - e0))
+    return worst
 
 
 ABLATIONS = {

@@ -29,7 +29,7 @@ import sys
 import tempfile
 import zipfile
 from pathlib import Path
-from typing import Iterable, Optional, Sequence, Tuple
+from typing import Optional, Sequence, Tuple
 from xml.dom.minidom import parseString
 import xml.etree.ElementTree as ET
 

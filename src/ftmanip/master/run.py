@@ -4,7 +4,6 @@
 from __future__ import annotations
 
 import signal
-import sys
 import threading
 from pathlib import Path
 
@@ -12,7 +11,7 @@ from ..reference import Progress, steps_between
 from ..validation import positive
 from .algorithm import GAUSS_SEIDEL, FixedStepAlgorithm, FMUError, Slave
 from .recorder import OutputRecorder
-from .system import SystemError_, load_ssp
+from .system import load_ssp
 
 
 class RunStopped(Exception):
