@@ -36,7 +36,9 @@ DISCRETIZATIONS = ("explicit", "implicit")
 
 @dataclass(frozen=True)
 class ControllerParams:
-    """Parameters; defaults are the paper's Section V values where it gives them.
+    """Parameters; defaults are the paper's Section V values where it gives them, with a working
+    velocity observer (super-twisting, implicit Euler) instead of (14) (E2); the ``paper``
+    scenario selects (14) and explicit Euler.
 
     Not given by the paper, chosen here: beta0 >= ||tau_d|| and beta1 >= ||tau_d'|| along the
     scenario (5 and 5), the start-up hold of (16) (``t_switch`` = the paper's Tc = 4.2 s,
@@ -62,7 +64,7 @@ class ControllerParams:
     beta0: float = 5.0
     beta1: float = 5.0
     # velocity observer (14) / super-twisting
-    velocity_observer: str = "paper"
+    velocity_observer: str = "super-twisting"
     sigma0: float = 1.5
     sigma2: float = 1.5
     sigma3: float = 1.5
@@ -74,7 +76,7 @@ class ControllerParams:
     filtered_tau_s: bool = False
     delta_u_feedback: bool = True
     filter_time: float = 0.01
-    discretization: str = "explicit"
+    discretization: str = "implicit"
     # start-up switch (16)
     t_switch: float = 4.2
     hold_kp: tuple = (300.0, 20.0, 20.0)

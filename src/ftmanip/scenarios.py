@@ -22,7 +22,7 @@ class Scenario:
     changes: tuple = ()         # (erratum, change) pairs, for the report
 
 
-PAPER = Scenario("paper")
+PAPER = Scenario("paper", controller=ControllerParams(velocity_observer="paper", discretization="explicit"))
 
 # Joint 1 limits (E3): exact tracking of x_d1 = sin 8t needs u1 in [-162.35, 223.21] N
 # (studies.joint1_force_range); the limits are that range rounded up to whole newtons, the smallest
