@@ -99,16 +99,23 @@ class FiniteTimeController(FtSlave):
         kw["discretization"] = _choice("discretization", g("discretization"), DISCRETIZATIONS)
         self.law = Law(ControllerParams(**kw))
         VR = self.VR
-        self.inputs = _span(VR.x + VR.xd + VR.vd + VR.ad)
-        self.outputs = _span(VR.u + VR.tau + VR.x_hat + VR.v_hat + VR.taud_hat + VR.s + VR.omega)
+        self.inputs = [_span(VR.x), _span(VR.xd), _span(VR.vd), _span(VR.ad)]
+        self.outputs = [_span(getattr(VR, name)) for name in _OUTPUTS]
         self.compute_outputs()
 
     def compute_outputs(self):
         v = self.values
-        q = v[self.inputs]
+        ix, ixd, ivd, iad = self.inputs
         law = self.law
-        law.output(self._time, q[0:3], q[3:6], q[6:9], q[9:12])
-        v[self.outputs] = law.u + law.tau + law.x_hat + law.v_hat + law.taud_hat + law.s + law.omega
+        law.output(self._time, v[ix], v[ixd], v[ivd], v[iad])
+        iu, itau, ixh, ivh, itd, isl, iom = self.outputs
+        v[iu] = law.u
+        v[itau] = law.tau
+        v[ixh] = law.x_hat
+        v[ivh] = law.v_hat
+        v[itd] = law.taud_hat
+        v[isl] = law.s
+        v[iom] = law.omega
         self._dirty = False
 
     def step(self, t, h):

@@ -41,7 +41,7 @@ class Manipulator3DOF(FtSlave):
             description="upper bound of the internal RK4 sub-step (> 0)"),
     ]
     FEEDTHROUGH = pairwise("tau_d", "tau_ext", 3)
-    OUTPUTS_FRESH_AFTER_STEP = True  # step() publishes tau_d with the inputs it stepped with
+    LAZY_OUTPUTS = ("energy",)  # computed with tau_d only when read (recording), not every step
 
     def setup(self):
         g = self.get
@@ -53,23 +53,18 @@ class Manipulator3DOF(FtSlave):
             max_step=g("max_step")))
         self.i_u, self.i_ext = _span(VR.u), _span(VR.tau_ext)
         self.i_y, self.i_td, self.i_e = _span(VR.x + VR.v), _span(VR.tau_d), VR.energy
-        self._publish()
-
-    def _publish(self):
-        v = self.values
-        v[self.i_y] = self.plant.y
-        v[self.i_e] = self.plant.energy()
+        self.values[self.i_y] = self.plant.y
         self.compute_outputs()
 
     def compute_outputs(self):
         v = self.values
         v[self.i_td] = self.plant.tau_d(self._time, v[self.i_ext])
+        v[self.i_e] = self.plant.energy()
 
     def step(self, t, h):
         v = self.values
         self.plant.step(t, h, v[self.i_u], v[self.i_ext])
-        self._time = t + h
-        self._publish()
+        v[self.i_y] = self.plant.y
 
     def get_internal_state(self):
         return {"y": list(self.plant.y)}

@@ -217,9 +217,11 @@ class FiniteTimeController:
         q = self.q
         if self._implicit and self.dobs.h > 0.0:
             h = self.dobs.h
-            s = [implicit_sgn_step(w[j] + q[j], h * P.epsilon, h * P.varsigma, P.c, h * kappa_s[j])[0]
-                 for j in range(3)]
-            q = [s[j] - w[j] for j in range(3)]
+            he, hv, c = h * P.epsilon, h * P.varsigma, P.c
+            s = [implicit_sgn_step(w[0] + q[0], he, hv, c, h * kappa_s[0])[0],
+                 implicit_sgn_step(w[1] + q[1], he, hv, c, h * kappa_s[1])[0],
+                 implicit_sgn_step(w[2] + q[2], he, hv, c, h * kappa_s[2])[0]]
+            q = [s[0] - w[0], s[1] - w[1], s[2] - w[2]]
         else:
             s = [w[0] + q[0], w[1] + q[1], w[2] + q[2]]
         tau_s = [q[0] - Phi[0], q[1] - Phi[1], q[2] - Phi[2]]
@@ -230,18 +232,19 @@ class FiniteTimeController:
             tau = [kp[j] * (xh0[j] - x[j]) - kd[j] * vh[j] for j in range(3)]
             tau[0] += model.weight
         else:                                                     # (12)
-            wx, wv = self._wx, self._wv
+            wx, wv, c2 = self._wx, self._wv, 2.0 - self._wx
             r = [0.0, 0.0, 0.0]
             for j in range(3):
                 e = ev[j]
-                psi = _copysign(abs(e) ** (2.0 - wx), e) / (2.0 - wx) + ex[j]
+                psi = _copysign(abs(e) ** c2, e) / c2 + ex[j]
                 r[j] = (-f[j] - _copysign(abs(e) ** wx, e) - _copysign(abs(psi) ** wv, psi)
                         + ad[j] + tau_s[j])
             tau = [model.m11 * r[0], m22 * r[1] + m23 * r[2], m23 * r[1] + m33 * r[2]]
             if P.delta_u_feedback:
                 du = self.delta_u
                 tau = [tau[0] - du[0], tau[1] - du[1], tau[2] - du[2]]
-        u = saturate(tau, P.u_upper, P.u_lower)                   # (7)
+        hi, lo = P.u_upper, P.u_lower                             # (7), as saturate()
+        u = [min(max(tau[0], -lo[0]), hi[0]), min(max(tau[1], -lo[1]), hi[1]), min(max(tau[2], -lo[2]), hi[2])]
         pu = [p11 * u[0], p22 * u[1] + p23 * u[2], p23 * u[1] + p33 * u[2]]
 
         self.u, self.tau, self.s, self.omega = u, tau, s, w

@@ -262,6 +262,12 @@ class _Spec:
                 if n not in self.index or rows[self.index[n]].causality != "input":
                     raise ValueError(f"{cls.__name__}.FEEDTHROUGH[{o!r}]: {n!r} is not an input")
         self.initial_deps = {k: list(v) for k, v in getattr(cls, "INITIAL_DEPENDENCIES", {}).items()}
+        # outputs compute_outputs() refreshes: the feedthrough ones and the declared lazy ones
+        lazy = list(getattr(cls, "LAZY_OUTPUTS", ()))
+        for n in lazy:
+            if n not in self.index or rows[self.index[n]].causality != "output":
+                raise ValueError(f"{cls.__name__}.LAZY_OUTPUTS: {n!r} is not an output")
+        self.refreshed = frozenset(self.index[n] for n in [*self.feedthrough, *lazy])
 
     @staticmethod
     def getter(idx: Sequence[int]):
@@ -282,6 +288,8 @@ class FtSlave(Fmi2Slave):
       VARIABLES            list of Var rows (nested lists allowed, e.g. ``*vec3(...)``)
       FEEDTHROUGH          {output name: [input names]} direct dependencies; outputs not listed
                            depend on no input (ModelStructure dependencies="")
+      LAZY_OUTPUTS         output names computed by compute_outputs() only when read (costly
+                           outputs that a master reads only when recording)
       INITIAL_DEPENDENCIES {output name: [parameter/input names]} for InitialUnknowns; outputs
                            not listed get no dependencies attribute (= depend on all knowns)
       description, author, version, copyright, license, default_experiment  (pythonfmu's)
@@ -290,8 +298,9 @@ class FtSlave(Fmi2Slave):
       step(self, t, h) -> None|bool     advance [t, t+h]; False = discard; may raise StepFailed
       get_internal_state(self) -> dict  JSON-able, fresh objects (numpy: .tolist())
       set_internal_state(self, d)       inverse of the above
-      compute_outputs(self)             optional, only for FEEDTHROUGH outputs: recompute them
-                                        from current inputs (called lazily on get after a set)
+      compute_outputs(self)             optional: recompute the FEEDTHROUGH and LAZY_OUTPUTS
+                                        outputs from the current inputs, state and time (called
+                                        when one of them is read after a set or a step)
     Runtime helpers:
       self.values   list of current values, index = value reference (fast path)
       self.VR       namespace of value references (VR.m -> int, VR.y -> [int, int])
@@ -324,7 +333,8 @@ class FtSlave(Fmi2Slave):
         self._dirty = False
         self._tuned = False
         self._set_up = False  # setup() has run: the model objects exist
-        self._has_ft = bool(spec.feedthrough)
+        self._has_ft = bool(spec.refreshed)
+        self._refreshed = spec.refreshed
         self._in_get = spec.getter(spec.real_inputs)
         self._out_get = spec.getter(spec.real_checked)
         self._real = spec.by_type["Real"]
@@ -343,8 +353,6 @@ class FtSlave(Fmi2Slave):
             self.register_variable(pv, nested=False)
 
     # ----------------------------------------------------------------------- subclass hooks
-    OUTPUTS_FRESH_AFTER_STEP = False  # True if step() recomputes the feedthrough outputs itself
-
     def setup(self) -> None:
         raise NotImplementedError
 
@@ -450,8 +458,7 @@ class FtSlave(Fmi2Slave):
         except Exception:  # noqa: BLE001
             return self._fail(f"doStep at t={current_time!r} failed: {_describe()}")
         self._time = current_time + step_size
-        # feedthrough outputs follow the inputs at the new time, unless step() refreshed them
-        self._dirty = self._has_ft and not self.OUTPUTS_FRESH_AFTER_STEP
+        self._dirty = self._has_ft  # refreshed outputs follow the new time and state when read
         s = sum(self._out_get(v))
         if s - s != 0.0:
             bad = self._first_nonfinite(self._spec.real_checked)
@@ -479,7 +486,7 @@ class FtSlave(Fmi2Slave):
 
     # ------------------------------------------------------------------- fast get / set
     def get_real(self, vrs: List[int]) -> List[float]:
-        if self._dirty and self._phase == 2:
+        if self._dirty and self._phase == 2 and not self._refreshed.isdisjoint(vrs):
             self._refresh()
         try:
             if self._real.issuperset(vrs):

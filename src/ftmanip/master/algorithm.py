@@ -18,6 +18,7 @@ import itertools
 from ctypes import byref
 
 _memmove = ctypes.memmove
+_double = ctypes.c_double
 
 from .system import Component, System
 
@@ -99,12 +100,12 @@ class Slave:
             raise FMUError(self.name, "fmi2Instantiate", 4, None, self.log) from None
         f = self.fmu._functions
         self._c = self.fmu.component
-        self._doStep = f["fmi2DoStep"]
-        # getReal/setReal run every step with pre-built ctypes arguments: the same functions
-        # without argtypes skip ctypes' per-call conversion (0.5 us of 1.9 us per call, measured)
+        # the per-step calls go through the same functions without argtypes, with ctypes
+        # arguments built by us: that skips ctypes' per-call conversion (0.5 us of 1.9 us per
+        # getReal, measured)
         lib = ctypes.CDLL(self.fmu.dll._name)
-        self._getReal, self._setReal = lib.fmi2GetReal, lib.fmi2SetReal
-        self._getReal.restype = self._setReal.restype = ctypes.c_int
+        self._getReal, self._setReal, self._doStepRaw = lib.fmi2GetReal, lib.fmi2SetReal, lib.fmi2DoStep
+        self._getReal.restype = self._setReal.restype = self._doStepRaw.restype = ctypes.c_int
         self._cp = ctypes.c_void_p(self._c)
         # outputs: all Real outputs, the connected ones first (read alone between recordings)
         reals = [v.name for v in comp.outputs if v.type == "Real"]
@@ -165,7 +166,7 @@ class Slave:
         self.check(self._setReal(self._cp, vr, ctypes.c_size_t(len(vr)), values), "fmi2SetReal", t)
 
     def do_step(self, t, h):
-        st = self._doStep(self._c, t, h, 1)
+        st = self._doStepRaw(self._cp, _double(t), _double(h), 1)
         if st > 1:
             self.check(st, "fmi2DoStep", t)
 
