@@ -7,7 +7,7 @@ planar two-link arm (rad, N.m).  The equation of motion (1) is
 
 with <v,v> = [v1 v2, v1 v3, v2 v3] and v^2 = [v1^2, v2^2, v3^2].  M is block diagonal (joint 1
 decouples), so everything here is scalar arithmetic: for 3x3 work pure Python beats numpy about
-twentyfold per call (0.7 us against 15 us, ``python benchmarks/bench_kernels.py``).
+fifteenfold per call (0.5 us against 7.5 us, ``python benchmarks/bench_kernels.py``).
 
 E1: the printed C[3,2] = -l2 l3 m3 sin(x3)/2 does not follow from the Lagrangian of (4); the
 Lagrangian gives +l2 l3 m3 sin(x3)/2 (then M' - 2C is skew-symmetric and free motion conserves

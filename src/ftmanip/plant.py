@@ -2,7 +2,7 @@
 command (zero-order hold).
 
 Integration is classical RK4 on sub-steps no longer than ``max_step``.  Why not scipy: a
-``solve_ivp`` call per 1e-4 s communication step costs about 160 us against about 10 us for one
+``solve_ivp`` call per 1e-4 s communication step costs about 75 us against about 3.6 us for one
 RK4 sub-step here (``python benchmarks/bench_kernels.py``), and at max_step = 1e-4 s RK4 matches a
 solve_ivp(rtol=1e-10) solution to about 1e-9 (``tests/test_plant.py``).
 """
