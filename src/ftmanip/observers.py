@@ -233,32 +233,34 @@ class ImplicitSuperTwistingObserver(_State):
             return
         xh, vh, xp, vp = self.x_hat, self.v_hat, self.x_pred, self.v_pred
         m, F, mp, hp = self.m, self.F, self.m_prev, self.h_prev
-        for j in range(3):
+        lam1, lam2 = self.lam1, self.lam2
+        for j in (0, 1, 2):
             a = x[j] - xp[j]
-            k1 = h * self.lam1[j]
-            k2 = h * h * self.lam2[j]
-            if abs(a) <= k2:
+            l2 = lam2[j]
+            k2 = h * h * l2
+            if abs(a) <= k2:      # on the sliding set: e = 0, S = equivalent value
                 S = a / k2
                 e = 0.0
             else:
+                k1 = h * lam1[j]
                 S = sgn(a)
                 r = 0.5 * (-k1 + _sqrt(k1 * k1 + 4.0 * (abs(a) - k2)))
                 e = S * r * r
             xh[j] = x[j] - e
-            m[j] = vp[j] + h * self.lam2[j] * S
+            mj = m[j] = vp[j] + h * l2 * S
             if hp > 0.0:
-                vh[j] = m[j] + h * (m[j] - mp[j]) / (h + hp)
+                vh[j] = mj + h * (mj - mp[j]) / (h + hp)
             else:  # first step: no earlier midpoint, use the step's own acceleration
-                vh[j] = m[j] + 0.5 * h * (F[j] + self.lam2[j] * S)
+                vh[j] = mj + 0.5 * h * (F[j] + l2 * S)
 
     def predict(self, h, x, f, pu, model=None):
         xh = self.x_hat
         m, hh = self.m, h * h
         self.m_prev = list(m)
         self.h_prev = self.h
-        F = self.F = [f[j] + pu[j] for j in range(3)]
-        self.x_pred = [xh[j] + h * m[j] + hh * F[j] for j in range(3)]
-        self.v_pred = [m[j] + h * F[j] for j in range(3)]
+        F0, F1, F2 = self.F = [f[0] + pu[0], f[1] + pu[1], f[2] + pu[2]]
+        self.x_pred = [xh[0] + h * m[0] + hh * F0, xh[1] + h * m[1] + hh * F1, xh[2] + h * m[2] + hh * F2]
+        self.v_pred = [m[0] + h * F0, m[1] + h * F1, m[2] + h * F2]
         self.h = h
 
 
@@ -286,20 +288,23 @@ class ImplicitDisturbanceObserver(_State):
     def estimate(self, ev, f, beta, vd):
         """(w_k, phi_hat_k); does not change the state (may be called again at the sample)."""
         h, k, gamma, c, z = self.h, self.k, self.gamma, self.c, self.z
+        hk, hg = h * k, h * gamma
         w = [0.0, 0.0, 0.0]
         phi = [0.0, 0.0, 0.0]
-        for j in range(3):
-            G = beta[j] + abs(f[j])
+        for j in (0, 1, 2):
+            fj = f[j]
+            G = beta[j] + abs(fj)
             b = z[j] - vd[j] - ev[j]
             if h == 0.0:
                 wj = b
                 S = sgn(wj)
             else:
-                wj, S = implicit_sgn_step(b, h * k, h * gamma, c, h * G)
+                wj, S = implicit_sgn_step(b, hk, hg, c, h * G)
             w[j] = wj
-            phi[j] = -k * wj - f[j] - gamma * _copysign(abs(wj) ** c, wj) - G * S
+            phi[j] = -k * wj - fj - gamma * _copysign(abs(wj) ** c, wj) - G * S
         return w, phi
 
     def update(self, h, w, phi_hat, ev, f, pu, ad, vd):
-        self.z = [w[j] + ev[j] + vd[j] + h * pu[j] for j in range(3)]
+        self.z = [w[0] + ev[0] + vd[0] + h * pu[0], w[1] + ev[1] + vd[1] + h * pu[1],
+                  w[2] + ev[2] + vd[2] + h * pu[2]]
         self.h = h
