@@ -116,7 +116,6 @@ class Slave:
         self._n_all = ctypes.c_size_t(len(self.outputs))
         self._n_conn = ctypes.c_size_t(self.n_connected)
         self.out_index = {n: i for i, n in enumerate(self.outputs)}
-        self.t = 0.0
         self.dead = False
 
     def check(self, status, call, t=None):
@@ -135,7 +134,6 @@ class Slave:
         self._set_parameters()
         self.call("fmi2EnterInitializationMode")
         self.call("fmi2ExitInitializationMode")
-        self.t = start_time
 
     def _set_parameters(self):
         from fmpy.fmi2 import fmi2Boolean, fmi2Integer, fmi2Real
