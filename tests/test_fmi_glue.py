@@ -346,3 +346,60 @@ def test_different_fmus_coexist_and_share_the_bundled_copy(toy, tmp_path, mk):
     assert _run(a, 50, 0) == _run(b, 50, 0)
     b.terminate()
     b.freeInstance()
+
+
+def _fast_path(s):
+    lib = ctypes.CDLL(s.dll._name)
+    lib.ftmanipFastPath.argtypes = [ctypes.c_void_p]
+    return lib.ftmanipFastPath(s.component)
+
+
+def test_fast_path_is_used_and_survives_reset(mk):
+    """The shim calls the Python slave directly for get/set/doStep; fmi2Reset hands it the new
+    slave that pythonfmu creates, and the reset instance runs exactly like a fresh one."""
+    s = mk("r")
+    assert _fast_path(s) == 1
+    init(s, tau=0.02)
+    a = _run(s, 50, 0)
+    s.reset()
+    assert _fast_path(s) == 1
+    init(s, tau=0.02)
+    assert _run(s, 50, 0) == a
+    assert status_of(s.doStep, 0.05, -1.0) in (0, 2, 3)   # no crash on odd input either
+
+
+_NO_FAST_PATH = r'''
+import json, math, sys
+sys.path.insert(0, {tests!r})
+import test_fmi_glue as g
+from fmpy import read_model_description
+md = read_model_description({fmu!r})
+s = g.slave(({fmu!r}, md, {unz!r}, None), "np")
+s._vr = {{v.name: v.valueReference for v in md.modelVariables}}
+g.init(s, tau=0.02)
+run = g._run(s, 50, 0)
+s.setReal([s._vr["F"]], [math.nan])
+st = g.status_of(s.doStep, 0.05, 1e-3)
+print(json.dumps({{"fast": g._fast_path(s), "run": run, "nan_status": st, "log": s._log.text(3)}}))
+'''
+
+
+def test_fast_path_off_gives_the_same_results(toy, mk):
+    """FTMANIP_FMI_FASTPATH=0 routes every call through pythonfmu: same values (bit for bit), same
+    statuses, same messages."""
+    import json
+    import os
+
+    fmu, md, unz, _ = toy
+    code = _NO_FAST_PATH.format(tests=str(Path(__file__).parent), fmu=str(fmu), unz=str(unz))
+    env = dict(os.environ, FTMANIP_FMI_FASTPATH="0")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120)
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout.strip().splitlines()[-1])
+    s = mk("np")
+    init(s, tau=0.02)
+    assert out["fast"] == 0 and _fast_path(s) == 1
+    assert out["run"] == _run(s, 50, 0)          # JSON round-trips floats exactly
+    s.setReal([s._vr["F"]], [math.nan])
+    assert out["nan_status"] == status_of(s.doStep, 0.05, 1e-3) == 3
+    assert out["log"] == s._log.text(3) and "input F" in out["log"]

@@ -32,6 +32,7 @@ import json
 import math
 import sys
 import os
+import threading
 import traceback
 from dataclasses import dataclass
 from operator import itemgetter
@@ -198,6 +199,18 @@ def check_range(name: str, value: float, lo: float = -math.inf, hi: float = math
     return value
 
 
+# Hand-over to the status shim's fast path (ftmanip.fmi.build): the slave that pythonfmu creates
+# inside fmi2Instantiate / fmi2Reset is taken by the shim right after, in the same thread.
+_PENDING = threading.local()
+
+
+def _ft_take_pending():
+    """The FtSlave created last in this thread (once), or None."""
+    slave = getattr(_PENDING, "slave", None)
+    _PENDING.slave = None
+    return slave
+
+
 class StepFailed(Exception):
     """Raise from step() to fail a step with a given status (Fmi2Status.discard or .error)."""
 
@@ -351,6 +364,7 @@ class FtSlave(Fmi2Slave):
             pv = cls_(r.name, start=r.start, getter=(lambda i=i: values[i]),
                       setter=(lambda x, i=i: values.__setitem__(i, x)), **kw)
             self.register_variable(pv, nested=False)
+        _PENDING.slave = self
 
     # ----------------------------------------------------------------------- subclass hooks
     def setup(self) -> None:

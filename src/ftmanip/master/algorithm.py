@@ -103,7 +103,7 @@ class Slave:
         # the per-step calls go through the same functions without argtypes, with ctypes
         # arguments built by us: that skips ctypes' per-call conversion (0.5 us of 1.9 us per
         # getReal, measured)
-        lib = ctypes.CDLL(self.fmu.dll._name)
+        lib = ctypes.PyDLL(self.fmu.dll._name)
         self._getReal, self._setReal, self._doStepRaw = lib.fmi2GetReal, lib.fmi2SetReal, lib.fmi2DoStep
         self._getReal.restype = self._setReal.restype = self._doStepRaw.restype = ctypes.c_int
         self._cp = ctypes.c_void_p(self._c)
