@@ -150,7 +150,7 @@ def test_fmu_error_stops_with_time_component_message_and_keeps_results(tmp_path,
 
 def test_ctrl_c_stops_cleanly_and_keeps_results(tmp_path, built):
     out = tmp_path / "int.csv"
-    p = subprocess.Popen(FTMANIP + ["run", "--output", str(out)], stdout=subprocess.PIPE,
+    p = subprocess.Popen(FTMANIP + ["run", "--stop-time", "100", "--output", str(out)], stdout=subprocess.PIPE,
                          stderr=subprocess.PIPE, text=True)
     time.sleep(4.0)
     p.send_signal(signal.SIGINT)
@@ -158,4 +158,26 @@ def test_ctrl_c_stops_cleanly_and_keeps_results(tmp_path, built):
     assert p.returncode == 130, err
     assert "interrupted at t =" in err
     last = float(out.read_text().splitlines()[-1].split(",")[0])
-    assert 0.0 < last < 10.0
+    assert 0.0 < last < 100.0
+
+
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", JACOBI])
+def test_c_kernel_equals_the_python_loop(algorithm, built, monkeypatch):
+    """The points between recordings run in C (master/_kernel.c): the same calls as the Python
+    loop, so the same results bit for bit, and a failure reports the same time, component and
+    call."""
+    from ftmanip.master import RunStopped, kernel
+
+    assert kernel.load() is not None, "no C compiler: the kernel is not tested"
+    runs = []
+    for use_c in (True, False):
+        if not use_c:
+            monkeypatch.setattr(kernel, "load", lambda: None)
+        a = simulate(CORRECTED_SSP, stop_time=0.3, algorithm=algorithm, output_interval=3.7e-3)
+        with pytest.raises(RunStopped) as exc:
+            simulate(PAPER_SSP, stop_time=1.0, algorithm=algorithm)
+        runs.append((a, str(exc.value), exc.value.result))
+    (a, msg_a, res_a), (b, msg_b, res_b) = runs
+    assert a.dtype.names == b.dtype.names and all(np.array_equal(a[n], b[n]) for n in a.dtype.names)
+    assert msg_a == msg_b and re.search(r"controller: fmi2GetReal at t = 0\.(8|799)", msg_a)
+    assert all(np.array_equal(res_a[n], res_b[n]) for n in res_a.dtype.names)

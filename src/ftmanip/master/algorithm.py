@@ -8,7 +8,9 @@ x(t_k)); then the remaining inputs are set (the plant's u(t_k)) and every compon
 direct feedthrough).
 
 The hot path calls fmpy's loaded ctypes functions directly with value-reference and value arrays
-built once, and checks the status itself (fmpy's wrappers allocate arrays on every call).
+built once, and checks the status itself (fmpy's wrappers allocate arrays on every call).  The
+points between two recordings (no output read but the connected ones) run as one program of FMI
+calls and copies in C (kernel.py) when a C compiler is there, else the same program in Python.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ from ctypes import byref
 _memmove = ctypes.memmove
 _double = ctypes.c_double
 
+from . import kernel
 from .system import Component, System
 
 GAUSS_SEIDEL = "gauss-seidel"
@@ -246,7 +249,7 @@ def dependency_order(system: System) -> list[str]:
 class FixedStepAlgorithm:
     """Fixed-step master algorithm over the slaves of a system."""
 
-    def __init__(self, system: System, slaves: dict, algorithm: str = GAUSS_SEIDEL):
+    def __init__(self, system: System, slaves: dict, algorithm: str = GAUSS_SEIDEL, use_kernel: bool = True):
         if algorithm not in ALGORITHMS:
             raise ValueError(f"algorithm = {algorithm!r} is not allowed: must be one of {', '.join(ALGORITHMS)}")
         self.algorithm = algorithm
@@ -265,6 +268,64 @@ class FixedStepAlgorithm:
             self.late.append(_InputGroup(slaves[name], l_, slaves) if l_ else None)
         self._ordered = [slaves[n] for n in self.order]
         self._late = [g for g in self.late if g is not None]
+        self._kernel = kernel.load() if use_kernel else None
+        if self._kernel is not None:
+            self._program, self._calls = self._compile_program()
+            self._fail_k, self._fail_op = ctypes.c_longlong(), ctypes.c_longlong()
+
+    @property
+    def in_c(self) -> bool:
+        """True if the points between recordings run in the C kernel."""
+        return self._kernel is not None
+
+    def _compile_program(self):
+        """One point of communicate(t, full=False) + step(t, h) as kernel ops, and for each op
+        the (slave, call) it reports failures as."""
+        ops, calls = [], []
+
+        def fn(f):
+            return ctypes.cast(f, ctypes.c_void_p).value
+
+        def group_ops(g):
+            for dst, src, nbytes in g.runs:
+                ops.append(kernel.Op(kernel.OP_COPY, None, None, None, nbytes, dst, src))
+                calls.append((g.slave, "copy"))
+            sl = g.slave
+            ops.append(kernel.Op(kernel.OP_SET_REAL, fn(sl._setReal), sl._c, ctypes.addressof(g.vr), g.n.value,
+                                 ctypes.addressof(g.values), None))
+            calls.append((sl, "fmi2SetReal"))
+
+        for sl, g in zip(self._ordered, self.early):
+            if g is not None:
+                group_ops(g)
+            if sl._n_conn.value:
+                ops.append(kernel.Op(kernel.OP_GET_REAL, fn(sl._getReal), sl._c, ctypes.addressof(sl.out_vr),
+                                     sl._n_conn.value, ctypes.addressof(sl.out), None))
+                calls.append((sl, "fmi2GetReal"))
+        for g in self._late:
+            group_ops(g)
+        for sl in self._ordered:
+            ops.append(kernel.Op(kernel.OP_DO_STEP, fn(sl._doStepRaw), sl._c, None, 0, None, None))
+            calls.append((sl, "fmi2DoStep"))
+        return (kernel.Op * len(ops))(*ops), calls
+
+    def plain_points(self, k_begin: int, k_end: int, t0: float, h: float):
+        """Points k_begin .. k_end - 1 at t = t0 + k h: communicate(t, full=False) and step(t, h)
+        at each.  FMUError as from those calls."""
+        if k_end <= k_begin:
+            return
+        if self._kernel is None:
+            communicate, step = self.communicate, self.step
+            for k in range(k_begin, k_end):
+                t = t0 + k * h
+                communicate(t, False)
+                step(t, h)
+            return
+        st = self._kernel.ftm_run(self._program, len(self._program), t0, h, k_begin, k_end,
+                                  byref(self._fail_k), byref(self._fail_op))
+        if st:
+            slave, call = self._calls[self._fail_op.value]
+            slave.check(st, call, t0 + self._fail_k.value * h)
 
     def communicate(self, t, full=True):
         """Make every output and input consistent at t (read outputs, set inputs); ``full``

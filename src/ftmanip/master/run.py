@@ -76,19 +76,27 @@ def simulate(ssp, stop_time=None, step=None, output_interval=1e-3, algorithm=GAU
         with _Interrupt() as interrupt:
             try:
                 communicate, advance, observe = algo.communicate, algo.step, rec.observe
-                for k in range(n + 1):
+                k, check = 0, 0
+                while k <= n:
                     t = t0 + k * h
                     full = k % every == 0
                     communicate(t, full)
                     if full:
                         observe(k, t)
-                    if k % 1000 == 0:
+                    if k >= check:
+                        check += 1000
                         bar(t - t0)
                         if interrupt.hit:
                             raise RunStopped(f"interrupted at t = {t:.6g} s; results up to then kept",
                                              rec.result(), interrupted=True)
-                    if k < n:
-                        advance(t, h)
+                    if k == n:
+                        break
+                    advance(t, h)
+                    # the points up to the next recorded or checked one (or the end) read no other
+                    # output
+                    stop = min((k // every + 1) * every, check, n)
+                    algo.plain_points(k + 1, stop, t0, h)
+                    k = stop
             except FMUError as exc:
                 raise RunStopped(f"stopped: {exc}", rec.result()) from None
             finally:
