@@ -83,6 +83,8 @@ class FiniteTimeController(FtSlave):
     ]
     FEEDTHROUGH = {f"{o}[{j}]": [f"{i}[{k}]" for i in _INPUTS for k in (1, 2, 3)]
                    for o in _OUTPUTS for j in (1, 2, 3)}
+    # only u is connected; the diagnostics are published when read (recording), not every step
+    LAZY_OUTPUTS = tuple(f"{o}[{j}]" for o in _OUTPUTS[1:] for j in (1, 2, 3))
 
     def setup(self):
         g = self.get
@@ -108,15 +110,19 @@ class FiniteTimeController(FtSlave):
         ix, ixd, ivd, iad = self.inputs
         law = self.law
         law.output(self._time, v[ix], v[ixd], v[ivd], v[iad])
-        iu, itau, ixh, ivh, itd, isl, iom = self.outputs
-        v[iu] = law.u
+        v[self.outputs[0]] = law.u
+        self._dirty = False
+
+    def compute_lazy_outputs(self):
+        v = self.values
+        law = self.law
+        _, itau, ixh, ivh, itd, isl, iom = self.outputs
         v[itau] = law.tau
         v[ixh] = law.x_hat
         v[ivh] = law.v_hat
         v[itd] = law.taud_hat
         v[isl] = law.s
         v[iom] = law.omega
-        self._dirty = False
 
     def step(self, t, h):
         if self._dirty or self.law._cache is None:

@@ -281,6 +281,7 @@ class _Spec:
             if n not in self.index or rows[self.index[n]].causality != "output":
                 raise ValueError(f"{cls.__name__}.LAZY_OUTPUTS: {n!r} is not an output")
         self.refreshed = frozenset(self.index[n] for n in [*self.feedthrough, *lazy])
+        self.lazy = frozenset(self.index[n] for n in lazy)
 
     @staticmethod
     def getter(idx: Sequence[int]):
@@ -301,8 +302,8 @@ class FtSlave(Fmi2Slave):
       VARIABLES            list of Var rows (nested lists allowed, e.g. ``*vec3(...)``)
       FEEDTHROUGH          {output name: [input names]} direct dependencies; outputs not listed
                            depend on no input (ModelStructure dependencies="")
-      LAZY_OUTPUTS         output names computed by compute_outputs() only when read (costly
-                           outputs that a master reads only when recording)
+      LAZY_OUTPUTS         output names computed only when read (outputs that a master reads
+                           only when recording), by compute_outputs() or compute_lazy_outputs()
       INITIAL_DEPENDENCIES {output name: [parameter/input names]} for InitialUnknowns; outputs
                            not listed get no dependencies attribute (= depend on all knowns)
       description, author, version, copyright, license, default_experiment  (pythonfmu's)
@@ -311,9 +312,12 @@ class FtSlave(Fmi2Slave):
       step(self, t, h) -> None|bool     advance [t, t+h]; False = discard; may raise StepFailed
       get_internal_state(self) -> dict  JSON-able, fresh objects (numpy: .tolist())
       set_internal_state(self, d)       inverse of the above
-      compute_outputs(self)             optional: recompute the FEEDTHROUGH and LAZY_OUTPUTS
-                                        outputs from the current inputs, state and time (called
-                                        when one of them is read after a set or a step)
+      compute_outputs(self)             optional: recompute the FEEDTHROUGH (and may recompute
+                                        the LAZY_OUTPUTS) outputs from the current inputs, state
+                                        and time (called when one of them is read after a set
+                                        or a step)
+      compute_lazy_outputs(self)        optional: publish the LAZY_OUTPUTS (called when one is
+                                        read, after compute_outputs() if that was due)
     Runtime helpers:
       self.values   list of current values, index = value reference (fast path)
       self.VR       namespace of value references (VR.m -> int, VR.y -> [int, int])
@@ -348,6 +352,8 @@ class FtSlave(Fmi2Slave):
         self._set_up = False  # setup() has run: the model objects exist
         self._has_ft = bool(spec.refreshed)
         self._refreshed = spec.refreshed
+        self._lazy = spec.lazy
+        self._lazy_dirty = False
         self._in_get = spec.getter(spec.real_inputs)
         self._out_get = spec.getter(spec.real_checked)
         self._real = spec.by_type["Real"]
@@ -380,6 +386,9 @@ class FtSlave(Fmi2Slave):
         pass
 
     def compute_outputs(self) -> None:
+        pass
+
+    def compute_lazy_outputs(self) -> None:
         pass
 
     def on_tunable_change(self) -> None:
@@ -502,6 +511,8 @@ class FtSlave(Fmi2Slave):
     def get_real(self, vrs: List[int]) -> List[float]:
         if self._dirty and self._phase == 2 and not self._refreshed.isdisjoint(vrs):
             self._refresh()
+        if self._lazy_dirty and not self._lazy.isdisjoint(vrs):
+            self._refresh_lazy()
         try:
             if self._real.issuperset(vrs):
                 v = self.values
@@ -522,8 +533,18 @@ class FtSlave(Fmi2Slave):
 
     def _refresh(self):
         self._dirty = False
+        self._lazy_dirty = True
         try:
             self.compute_outputs()
+        except Exception:  # noqa: BLE001
+            self._fail(f"computing the outputs at t={self._time!r} failed: {_describe()}")
+
+    def _refresh_lazy(self):
+        self._lazy_dirty = False
+        if self._phase != 2:
+            return
+        try:
+            self.compute_lazy_outputs()
         except Exception:  # noqa: BLE001
             self._fail(f"computing the outputs at t={self._time!r} failed: {_describe()}")
 
