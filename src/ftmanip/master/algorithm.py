@@ -9,8 +9,8 @@ direct feedthrough).
 
 The hot path calls fmpy's loaded ctypes functions directly with value-reference and value arrays
 built once, and checks the status itself (fmpy's wrappers allocate arrays on every call).  The
-points between two recordings (no output read but the connected ones) run as one program of FMI
-calls and copies in C (kernel.py) when a C compiler is there, else the same program in Python.
+points run as programs of FMI calls and copies in C (kernel.py: one program for recorded points,
+one for the others) when a C compiler is there, else the same calls from Python.
 """
 
 from __future__ import annotations
@@ -270,61 +270,85 @@ class FixedStepAlgorithm:
         self._late = [g for g in self.late if g is not None]
         self._kernel = kernel.load() if use_kernel else None
         if self._kernel is not None:
-            self._program, self._calls = self._compile_program()
-            self._fail_k, self._fail_op = ctypes.c_longlong(), ctypes.c_longlong()
+            self._plain, self._plain_calls = self._program(full=False)
+            self._fail_k, self._fail_op, self._rows = ctypes.c_longlong(), ctypes.c_longlong(), ctypes.c_longlong()
+            self._full_for, self._full = None, None  # the recorded points' program, for that observer
 
     @property
     def in_c(self) -> bool:
-        """True if the points between recordings run in the C kernel."""
+        """True if the communication points run in the C kernel."""
         return self._kernel is not None
 
-    def _compile_program(self):
-        """One point of communicate(t, full=False) + step(t, h) as kernel ops, and for each op
-        the (slave, call) it reports failures as."""
+    def _program(self, full: bool, record=()):
+        """One point of communicate(t, full), the observer's copy plan ``record`` ((source array,
+        byte offset in the row, bytes), for points that are recorded) and step(t, h) as kernel
+        ops, and for each op the (slave, call) it reports failures as."""
         ops, calls = [], []
+        Op = kernel.Op
 
         def fn(f):
             return ctypes.cast(f, ctypes.c_void_p).value
 
         def group_ops(g):
             for dst, src, nbytes in g.runs:
-                ops.append(kernel.Op(kernel.OP_COPY, None, None, None, nbytes, dst, src))
+                ops.append(Op(kernel.OP_COPY, None, None, None, nbytes, dst, src, 0))
                 calls.append((g.slave, "copy"))
             sl = g.slave
-            ops.append(kernel.Op(kernel.OP_SET_REAL, fn(sl._setReal), sl._c, ctypes.addressof(g.vr), g.n.value,
-                                 ctypes.addressof(g.values), None))
+            ops.append(Op(kernel.OP_SET_REAL, fn(sl._setReal), sl._c, ctypes.addressof(g.vr), g.n.value,
+                          ctypes.addressof(g.values), None, 0))
             calls.append((sl, "fmi2SetReal"))
 
         for sl, g in zip(self._ordered, self.early):
             if g is not None:
                 group_ops(g)
-            if sl._n_conn.value:
-                ops.append(kernel.Op(kernel.OP_GET_REAL, fn(sl._getReal), sl._c, ctypes.addressof(sl.out_vr),
-                                     sl._n_conn.value, ctypes.addressof(sl.out), None))
+            n = (sl._n_all if full else sl._n_conn).value
+            if n:
+                ops.append(Op(kernel.OP_GET_REAL, fn(sl._getReal), sl._c, ctypes.addressof(sl.out_vr), n,
+                              ctypes.addressof(sl.out), None, 0))
                 calls.append((sl, "fmi2GetReal"))
         for g in self._late:
             group_ops(g)
+        if full:
+            for src, offset, nbytes in record:
+                ops.append(Op(kernel.OP_RECORD, None, None, None, nbytes, None, ctypes.addressof(src), offset))
+                calls.append((None, "record"))
+            ops.append(Op(kernel.OP_RECORD_TIME, None, None, None, 0, None, None, 0))
+            calls.append((None, "record"))
         for sl in self._ordered:
-            ops.append(kernel.Op(kernel.OP_DO_STEP, fn(sl._doStepRaw), sl._c, None, 0, None, None))
+            ops.append(Op(kernel.OP_DO_STEP, fn(sl._doStepRaw), sl._c, None, 0, None, None, 0))
             calls.append((sl, "fmi2DoStep"))
-        return (kernel.Op * len(ops))(*ops), calls
+        return (Op * len(ops))(*ops), calls
 
-    def plain_points(self, k_begin: int, k_end: int, t0: float, h: float):
-        """Points k_begin .. k_end - 1 at t = t0 + k h: communicate(t, full=False) and step(t, h)
-        at each.  FMUError as from those calls."""
+    def run(self, k_begin: int, k_end: int, t0: float, h: float, every: int, observer):
+        """Points k_begin .. k_end - 1 at t = t0 + k h, each followed by step(t, h): every
+        ``every``-th point (k % every == 0) makes all outputs consistent and is recorded by
+        ``observer`` (an OutputRecorder), the others only the connected ones.  FMUError as from
+        the FMI calls."""
         if k_end <= k_begin:
             return
         if self._kernel is None:
-            communicate, step = self.communicate, self.step
+            communicate, step, observe = self.communicate, self.step, observer.observe
             for k in range(k_begin, k_end):
                 t = t0 + k * h
-                communicate(t, False)
+                full = k % every == 0
+                communicate(t, full)
+                if full:
+                    observe(k, t)
                 step(t, h)
             return
-        st = self._kernel.ftm_run(self._program, len(self._program), t0, h, k_begin, k_end,
+        if self._full_for is not observer:
+            self._full_for, self._full = observer, self._program(full=True, record=observer.copy_plan())
+        full, full_calls = self._full
+        plain = self._plain
+        buf, row_len, capacity = observer.buffer()
+        self._rows.value = observer.n
+        st = self._kernel.ftm_run(plain, len(plain), full, len(full), t0, h, k_begin, k_end, every,
+                                  buf, row_len, capacity, byref(self._rows),
                                   byref(self._fail_k), byref(self._fail_op))
+        observer.n = self._rows.value
         if st:
-            slave, call = self._calls[self._fail_op.value]
+            i = self._fail_op.value
+            slave, call = self._plain_calls[i] if i < len(plain) else full_calls[i - len(plain)]
             slave.check(st, call, t0 + self._fail_k.value * h)
 
     def communicate(self, t, full=True):

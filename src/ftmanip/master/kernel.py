@@ -16,13 +16,13 @@ from pathlib import Path
 SOURCE = Path(__file__).with_name("_kernel.c")
 ENV_SWITCH = "FTMANIP_MASTER_KERNEL"
 
-OP_COPY, OP_SET_REAL, OP_GET_REAL, OP_DO_STEP = range(4)
+OP_COPY, OP_SET_REAL, OP_GET_REAL, OP_DO_STEP, OP_RECORD, OP_RECORD_TIME = range(6)
 
 
 class Op(ctypes.Structure):
     _fields_ = [("kind", ctypes.c_int), ("fn", ctypes.c_void_p), ("component", ctypes.c_void_p),
                 ("vr", ctypes.c_void_p), ("n", ctypes.c_size_t), ("values", ctypes.c_void_p),
-                ("src", ctypes.c_void_p)]
+                ("src", ctypes.c_void_p), ("offset", ctypes.c_size_t)]
 
 
 _lib = None
@@ -66,9 +66,10 @@ def load():
             if so.is_file() or _compile(so):
                 lib = ctypes.PyDLL(str(so))
                 lib.ftm_run.restype = ctypes.c_int
-                lib.ftm_run.argtypes = [ctypes.POINTER(Op), ctypes.c_size_t, ctypes.c_double, ctypes.c_double,
-                                        ctypes.c_longlong, ctypes.c_longlong,
-                                        ctypes.POINTER(ctypes.c_longlong), ctypes.POINTER(ctypes.c_longlong)]
+                ll, pll = ctypes.c_longlong, ctypes.POINTER(ctypes.c_longlong)
+                lib.ftm_run.argtypes = [ctypes.POINTER(Op), ctypes.c_size_t, ctypes.POINTER(Op), ctypes.c_size_t,
+                                        ctypes.c_double, ctypes.c_double, ll, ll, ll,
+                                        ctypes.c_void_p, ctypes.c_size_t, ll, pll, pll, pll]
                 _lib = lib
                 return lib
         except OSError:

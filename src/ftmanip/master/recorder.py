@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import ctypes
+
 from ..results import Recorder
 
 
@@ -21,6 +23,32 @@ class OutputRecorder:
         for arr, n in self._sources:
             row.extend(arr[:n])
         self._rec.record(t, row)
+
+    # for the C kernel (algorithm.py), which writes the rows itself
+    @property
+    def n(self) -> int:
+        """Rows recorded so far."""
+        return self._rec.n
+
+    @n.setter
+    def n(self, value: int):
+        self._rec.n = value
+
+    def buffer(self):
+        """(address of the row buffer, values per row, capacity in rows); C-contiguous float64."""
+        data = self._rec.data
+        return data.ctypes.data, data.shape[1], data.shape[0]
+
+    def copy_plan(self):
+        """What a row is made of: (source output array, byte offset in the row, bytes); the time
+        goes first."""
+        size = ctypes.sizeof(ctypes.c_double)
+        plan, col = [], 1
+        for arr, n in self._sources:
+            if n:
+                plan.append((arr, col * size, n * size))
+            col += n
+        return plan
 
     def result(self):
         return self._rec.result()

@@ -14,6 +14,9 @@ from .recorder import OutputRecorder
 from .system import load_ssp
 
 
+_CHUNK = 1000  # points between progress updates and Ctrl-C checks
+
+
 class RunStopped(Exception):
     """The run stopped early (FMU error or Ctrl-C); ``result`` holds the rows up to then."""
 
@@ -75,28 +78,21 @@ def simulate(ssp, stop_time=None, step=None, output_interval=1e-3, algorithm=GAU
         t = t0
         with _Interrupt() as interrupt:
             try:
-                communicate, advance, observe = algo.communicate, algo.step, rec.observe
-                k, check = 0, 0
-                while k <= n:
-                    t = t0 + k * h
-                    full = k % every == 0
-                    communicate(t, full)
-                    if full:
-                        observe(k, t)
-                    if k >= check:
-                        check += 1000
-                        bar(t - t0)
-                        if interrupt.hit:
-                            raise RunStopped(f"interrupted at t = {t:.6g} s; results up to then kept",
-                                             rec.result(), interrupted=True)
-                    if k == n:
-                        break
-                    advance(t, h)
-                    # the points up to the next recorded or checked one (or the end) read no other
-                    # output
-                    stop = min((k // every + 1) * every, check, n)
-                    algo.plain_points(k + 1, stop, t0, h)
+                k = 0
+                while k < n:
+                    stop = min(k + _CHUNK, n)
+                    algo.run(k, stop, t0, h, every, rec)
                     k = stop
+                    bar(k * h)
+                    if interrupt.hit and k < n:
+                        t = t0 + k * h
+                        raise RunStopped(f"interrupted at t = {t:.6g} s; results up to then kept",
+                                         rec.result(), interrupted=True)
+                t = t0 + n * h  # the last point: outputs only
+                full = n % every == 0
+                algo.communicate(t, full)
+                if full:
+                    rec.observe(n, t)
             except FMUError as exc:
                 raise RunStopped(f"stopped: {exc}", rec.result()) from None
             finally:
