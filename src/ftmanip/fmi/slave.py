@@ -283,6 +283,12 @@ class _Spec:
         self.refreshed = frozenset(self.index[n] for n in [*self.feedthrough, *lazy])
         self.lazy = frozenset(self.index[n] for n in lazy)
 
+        def mask(idx):  # bytes with 1 at the given value references: spans test in one find()
+            return bytes(1 if i in idx else 0 for i in range(len(rows)))
+        # for _ft_get_span / _ft_set_span: refreshed, lazy, Real, and Real settable per phase
+        self.masks = (mask(self.refreshed), mask(self.lazy), mask(by_type["Real"]),
+                      tuple(mask(ok) for ok in self.settable["Real"]))
+
     @staticmethod
     def getter(idx: Sequence[int]):
         if not idx:
@@ -349,15 +355,17 @@ class FtSlave(Fmi2Slave):
         self._time = 0.0
         self._dirty = False
         self._tuned = False
+        self._unchecked = True  # inputs may be non-finite or tunables changed: doStep checks first
         self._set_up = False  # setup() has run: the model objects exist
         self._has_ft = bool(spec.refreshed)
         self._refreshed = spec.refreshed
         self._lazy = spec.lazy
         self._lazy_dirty = False
-        self._in_get = spec.getter(spec.real_inputs)
         self._out_get = spec.getter(spec.real_checked)
         self._real = spec.by_type["Real"]
         self._set_real_ok = spec.settable["Real"]
+        self._n_vars = len(spec.rows)
+        self._masks = spec.masks
         values = self.values
         # keep pythonfmu's registry populated (not used on the hot path)
         for i, r in enumerate(spec.rows):
@@ -462,19 +470,9 @@ class FtSlave(Fmi2Slave):
         return None
 
     def do_step(self, current_time: float, step_size: float) -> bool:
-        if self._phase != 2:
-            return self._not_stepping(current_time)
-        v = self.values
-        s = sum(self._in_get(v))
-        if s - s != 0.0:  # NaN or inf somewhere (or overflow of the sum: re-checked below)
-            bad = self._first_nonfinite(self._spec.real_inputs)
-            if bad is not None:
-                return self._fail(f"doStep at t={current_time!r}: input {self._spec.rows[bad].name} "
-                                  f"is not finite ({v[bad]!r})")
+        if self._phase != 2 or self._unchecked:
+            return self._do_step_checked(current_time, step_size)
         try:
-            if self._tuned:
-                self._tuned = False
-                self.on_tunable_change()
             r = self.step(current_time, step_size)
         except StepFailed as e:
             return self._fail(f"doStep at t={current_time!r}: {e}", e.status)
@@ -482,10 +480,11 @@ class FtSlave(Fmi2Slave):
             return self._fail(f"doStep at t={current_time!r} failed: {_describe()}")
         self._time = current_time + step_size
         self._dirty = self._has_ft  # refreshed outputs follow the new time and state when read
-        s = sum(self._out_get(v))
-        if s - s != 0.0:
+        s = sum(self._out_get(self.values))
+        if s - s != 0.0:  # NaN or inf somewhere (or overflow of the sum: re-checked)
             bad = self._first_nonfinite(self._spec.real_checked)
             if bad is not None:
+                v = self.values
                 return self._fail(f"doStep at t={current_time!r}: {self._spec.rows[bad].name} became "
                                   f"non-finite ({v[bad]!r}) during [{current_time!r}, "
                                   f"{current_time + step_size!r}]")
@@ -493,6 +492,25 @@ class FtSlave(Fmi2Slave):
             self.log(f"doStep at t={current_time!r}: step discarded by the model", Fmi2Status.discard)
             return False
         return True
+
+    def _do_step_checked(self, current_time: float, step_size: float) -> bool:
+        """doStep after something the fast path does not check: not stepping, a set value that
+        may be non-finite, a tunable parameter change, a restored state."""
+        if self._phase != 2:
+            return self._not_stepping(current_time)
+        v = self.values
+        bad = self._first_nonfinite(self._spec.real_inputs)
+        if bad is not None:
+            return self._fail(f"doStep at t={current_time!r}: input {self._spec.rows[bad].name} "
+                              f"is not finite ({v[bad]!r})")
+        self._unchecked = False
+        if self._tuned:
+            self._tuned = False
+            try:
+                self.on_tunable_change()
+            except Exception:  # noqa: BLE001
+                return self._fail(f"doStep at t={current_time!r} failed: {_describe()}")
+        return self.do_step(current_time, step_size)
 
     def _not_stepping(self, t) -> bool:
         p = self._phase
@@ -528,8 +546,32 @@ class FtSlave(Fmi2Slave):
             for i, x in zip(vrs, values):
                 v[i] = x
             self._dirty = self._has_ft
+            s = sum(values)
+            if s - s != 0.0:
+                self._unchecked = True
             return
         self._slow_set("Real", vrs, values)
+
+    # the same for the consecutive value references lo .. hi - 1 (the status shim's fast path)
+    def _ft_get_span(self, lo: int, hi: int) -> List[float]:
+        refreshed, lazy, real, _ = self._masks
+        if self._dirty and self._phase == 2 and refreshed.find(1, lo, hi) >= 0:
+            self._refresh()
+        if self._lazy_dirty and lazy.find(1, lo, hi) >= 0:
+            self._refresh_lazy()
+        if hi <= self._n_vars and real.find(0, lo, hi) < 0:
+            return self.values[lo:hi]
+        return self.get_real(list(range(lo, hi)))
+
+    def _ft_set_span(self, lo: int, hi: int, values) -> None:
+        if hi <= self._n_vars and self._masks[3][self._phase if self._phase < 3 else 2].find(0, lo, hi) < 0:
+            self.values[lo:hi] = values
+            self._dirty = self._has_ft
+            s = sum(values)
+            if s - s != 0.0:  # NaN or inf (or an overflowing sum): doStep names the input
+                self._unchecked = True
+            return
+        self.set_real(list(range(lo, hi)), values)
 
     def _refresh(self):
         self._dirty = False
@@ -564,6 +606,7 @@ class FtSlave(Fmi2Slave):
                 self.log(f"fmi2Set{typ}: {name} cannot be set in state {self._PHASE_NAMES[self._phase]}",
                          Fmi2Status.error)
         self._dirty = self._has_ft
+        self._unchecked = True
 
     def _get_typed(self, typ: str, conv, vrs):
         try:
@@ -624,6 +667,7 @@ class FtSlave(Fmi2Slave):
                 self._set_up = True
                 self.values[:] = state["values"]
             self._dirty = self._has_ft
+            self._unchecked = True
             self.set_internal_state(copy.deepcopy(state["internal"]))
         except Exception:  # noqa: BLE001
             self.log(f"fmi2SetFMUstate failed: {_describe()}", Fmi2Status.error)

@@ -16,7 +16,8 @@
  *
  * Fast path (measured: pythonfmu's wrapper costs about 1.3 us per call, this path about 0.3 us):
  * fmi2GetReal, fmi2SetReal and fmi2DoStep call the Python slave's get_real / set_real / do_step
- * directly, with the bound methods looked up once, instead of through pythonfmu's C++ wrapper
+ * (for consecutive value references _ft_get_span / _ft_set_span, same results without the per-
+ * element work) directly, with the bound methods looked up once, instead of through pythonfmu's C++ wrapper
  * (which looks each method up by name, builds lists element by element and scans the log queue
  * through several attribute lookups on every call). Same methods, same arguments, same log
  * handling, so the results are identical. The slave is handed over by ftmanip.fmi.slave at
@@ -73,6 +74,8 @@ typedef struct {
     PyObject* set_real;
     PyObject* do_step;
     PyObject* queue;
+    PyObject* get_span;           /* optional: the same for consecutive value references */
+    PyObject* set_span;
 } Shim;
 
 static void* lib = NULL;
@@ -156,7 +159,8 @@ static struct {
     long (*LongAsLong)(PyObject*);
     PyObject* (*FloatFromDouble)(double);
     double (*FloatAsDouble)(PyObject*);
-    PyObject* (*SequenceFast)(PyObject*, const char*);
+    ptrdiff_t (*ListSize)(PyObject*);
+    PyObject* (*ListGetItem)(PyObject*, ptrdiff_t);
     ptrdiff_t (*ObjectSize)(PyObject*);
     PyObject* (*SequenceGetItem)(PyObject*, ptrdiff_t);
     int (*SequenceDelSlice)(PyObject*, ptrdiff_t, ptrdiff_t);
@@ -188,7 +192,8 @@ static int py_available(void)
     PYSYM(LongAsLong, "PyLong_AsLong");
     PYSYM(FloatFromDouble, "PyFloat_FromDouble");
     PYSYM(FloatAsDouble, "PyFloat_AsDouble");
-    PYSYM(SequenceFast, "PySequence_Fast");
+    PYSYM(ListSize, "PyList_Size");
+    PYSYM(ListGetItem, "PyList_GetItem");
     PYSYM(ObjectSize, "PyObject_Size");
     PYSYM(SequenceGetItem, "PySequence_GetItem");
     PYSYM(SequenceDelSlice, "PySequence_DelSlice");
@@ -208,8 +213,10 @@ static void fast_drop(Shim* s)
     if (!s->get_real) return;
     int g = py.GILState_Ensure();
     py.DecRef(s->get_real); py.DecRef(s->set_real); py.DecRef(s->do_step); py.DecRef(s->queue);
+    if (s->get_span) py.DecRef(s->get_span);
+    if (s->set_span) py.DecRef(s->set_span);
     py.GILState_Release(g);
-    s->get_real = s->set_real = s->do_step = s->queue = NULL;
+    s->get_real = s->set_real = s->do_step = s->queue = s->get_span = s->set_span = NULL;
 }
 
 /* Take the slave that ftmanip.fmi.slave created during the real fmi2Instantiate / fmi2Reset. */
@@ -228,6 +235,8 @@ static void fast_attach(Shim* s)
         s->set_real = py.GetAttrString(slave, "set_real");
         s->do_step = py.GetAttrString(slave, "do_step");
         s->queue = py.GetAttrString(slave, "log_queue");
+        s->get_span = py.GetAttrString(slave, "_ft_get_span");
+        s->set_span = py.GetAttrString(slave, "_ft_set_span");
     }
     if (py.ErrOccurred()) py.ErrClear();
     PyObject* objs[] = {name, slave, take, mod};
@@ -235,10 +244,10 @@ static void fast_attach(Shim* s)
     int complete = s->get_real && s->set_real && s->do_step && s->queue;
     py.GILState_Release(g);
     if (!complete) {
-        PyObject* o[] = {s->get_real, s->set_real, s->do_step, s->queue};
-        s->get_real = s->set_real = s->do_step = s->queue = NULL;
+        PyObject* o[] = {s->get_real, s->set_real, s->do_step, s->queue, s->get_span, s->set_span};
+        s->get_real = s->set_real = s->do_step = s->queue = s->get_span = s->set_span = NULL;
         g = py.GILState_Ensure();
-        for (int i = 0; i < 4; i++) if (o[i]) py.DecRef(o[i]);
+        for (int i = 0; i < 6; i++) if (o[i]) py.DecRef(o[i]);
         py.GILState_Release(g);
     }
 }
@@ -289,27 +298,39 @@ static PyObject* vr_tuple(const fmi2ValueReference vr[], size_t n)
     return t;
 }
 
+static int consecutive(const fmi2ValueReference vr[], size_t n)
+{
+    for (size_t i = 1; i < n; i++)
+        if (vr[i] != vr[0] + i) return 0;
+    return n > 0;
+}
+
 static fmi2Status fast_get_real(Shim* s, const fmi2ValueReference vr[], size_t n, fmi2Real v[])
 {
     int g = py.GILState_Ensure();
     s->worst = fmi2OK;
     fmi2Status st = fmi2OK;
-    PyObject* vrs = vr_tuple(vr, n);
-    PyObject* res = vrs ? py.CallFunctionObjArgs(s->get_real, vrs, NULL) : NULL;
-    PyObject* seq = res ? py.SequenceFast(res, "get_real must return a sequence") : NULL;
-    if (seq && py.ObjectSize(seq) == (ptrdiff_t)n) {
-        for (size_t i = 0; i < n; i++) {
-            PyObject* x = py.SequenceGetItem(seq, (ptrdiff_t)i);
-            v[i] = x ? py.FloatAsDouble(x) : 0.0;
-            if (x) py.DecRef(x);
-        }
+    PyObject *a = NULL, *b = NULL, *res = NULL;
+    if (s->get_span && consecutive(vr, n)) {  /* get_span(lo, hi) = get_real(range(lo, hi)) */
+        a = py.LongFromUnsignedLong(vr[0]);
+        b = py.LongFromUnsignedLong(vr[0] + n);
+        if (a && b) res = py.CallFunctionObjArgs(s->get_span, a, b, NULL);
+    } else {
+        a = vr_tuple(vr, n);
+        if (a) res = py.CallFunctionObjArgs(s->get_real, a, NULL);
     }
-    if (py.ErrOccurred() || !seq || py.ObjectSize(seq) != (ptrdiff_t)n) {
-        if (!py.ErrOccurred()) shim_logger(s, s->name, fmi2Error, "logStatusError", "fmi2GetReal: wrong number of values");
-        else fast_exception(s, "fmi2GetReal");
+    ptrdiff_t m = res ? py.ListSize(res) : -1;  /* both return a list */
+    if (m == (ptrdiff_t)n) {
+        for (size_t i = 0; i < n; i++) v[i] = py.FloatAsDouble(py.ListGetItem(res, (ptrdiff_t)i));
+    }
+    if (py.ErrOccurred()) {
+        fast_exception(s, "fmi2GetReal");
+        st = fmi2Error;
+    } else if (m != (ptrdiff_t)n) {
+        shim_logger(s, s->name, fmi2Error, "logStatusError", "fmi2GetReal: the slave returned a wrong number of values");
         st = fmi2Error;
     }
-    PyObject* objs[] = {seq, res, vrs};
+    PyObject* objs[] = {res, b, a};
     for (int i = 0; i < 3; i++) if (objs[i]) py.DecRef(objs[i]);
     fast_flush(s);
     py.GILState_Release(g);
@@ -321,17 +342,24 @@ static fmi2Status fast_set_real(Shim* s, const fmi2ValueReference vr[], size_t n
     int g = py.GILState_Ensure();
     s->worst = fmi2OK;
     fmi2Status st = fmi2OK;
-    PyObject* vrs = vr_tuple(vr, n);
+    PyObject *a = NULL, *b = NULL, *res = NULL;
     PyObject* vals = py.TupleNew((ptrdiff_t)n);
     if (vals)
         for (size_t i = 0; i < n; i++) py.TupleSetItem(vals, (ptrdiff_t)i, py.FloatFromDouble(v[i]));
-    PyObject* res = vrs && vals ? py.CallFunctionObjArgs(s->set_real, vrs, vals, NULL) : NULL;
+    if (s->set_span && consecutive(vr, n)) {  /* set_span(lo, hi, values) = set_real(range(lo, hi), values) */
+        a = py.LongFromUnsignedLong(vr[0]);
+        b = py.LongFromUnsignedLong(vr[0] + n);
+        if (a && b && vals) res = py.CallFunctionObjArgs(s->set_span, a, b, vals, NULL);
+    } else {
+        a = vr_tuple(vr, n);
+        if (a && vals) res = py.CallFunctionObjArgs(s->set_real, a, vals, NULL);
+    }
     if (!res) {
         fast_exception(s, "fmi2SetReal");
         st = fmi2Error;
     }
-    PyObject* objs[] = {res, vals, vrs};
-    for (int i = 0; i < 3; i++) if (objs[i]) py.DecRef(objs[i]);
+    PyObject* objs[] = {res, vals, b, a};
+    for (int i = 0; i < 4; i++) if (objs[i]) py.DecRef(objs[i]);
     fast_flush(s);
     py.GILState_Release(g);
     return merge(s, st);
