@@ -403,3 +403,32 @@ def test_fast_path_off_gives_the_same_results(toy, mk):
     s.setReal([s._vr["F"]], [math.nan])
     assert out["nan_status"] == status_of(s.doStep, 0.05, 1e-3) == 3
     assert out["log"] == s._log.text(3) and "input F" in out["log"]
+
+
+def test_blocks_of_value_references_behave_like_single_ones(mk):
+    """Consecutive value references take the shim's block path (_ft_get_span / _ft_set_span):
+    same values, same refresh of feedthrough outputs, same refusals as one by one."""
+    s = mk("blk")
+    init(s)
+    vr = s._vr
+    block = [vr[n] for n in OUTS]                       # x, v, y[1], y[2], Fnet: consecutive
+    assert block == list(range(block[0], block[0] + 5))
+    s.setReal([vr["F"]], [2.0])
+    assert s.getReal(block) == [s.getReal([i])[0] for i in block]
+    assert s.getReal([vr["Fnet"]]) == [2.0 - 0.4]       # refreshed through the block read too
+    s.doStep(0.0, 1e-3)
+    assert s.getReal(block)[4] == s.getReal([vr["Fnet"]])[0]
+    # a block with an Integer in it, one beyond the last variable, a parameter while stepping
+    assert status_of(s.getReal, [vr["Fnet"], vr["nsteps"]]) == 3
+    assert "invalid value reference" in s._log.text(3)
+    assert status_of(s.getReal, [vr["nsteps"] + 1]) == 3
+    assert status_of(s.setReal, [vr["v0"], vr["F"]], [0.0, 1.0]) == 3
+    assert "v0 cannot be set in state stepping" in s._log.text(3)
+
+
+def test_non_finite_computed_output_is_an_error_when_read(mk):
+    s = mk("inf")
+    init(s)
+    s.setReal([s._vr["F"]], [math.inf])
+    assert status_of(s.getReal, [s._vr["Fnet"]]) == 3
+    assert "Fnet is not finite" in s._log.text(3)

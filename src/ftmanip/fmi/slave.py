@@ -285,9 +285,33 @@ class _Spec:
 
         def mask(idx):  # bytes with 1 at the given value references: spans test in one find()
             return bytes(1 if i in idx else 0 for i in range(len(rows)))
-        # for _ft_get_span / _ft_set_span: refreshed, lazy, Real, and Real settable per phase
-        self.masks = (mask(self.refreshed), mask(self.lazy), mask(by_type["Real"]),
-                      tuple(mask(ok) for ok in self.settable["Real"]))
+        self.spans: Dict[int, int] = {}  # span_flags cache: lo << 32 | hi -> flags
+        # Reals that getReal hands out as they are (nothing computed on read): the shim reads
+        # them from the value list itself
+        self.direct = mask(by_type["Real"] - self.refreshed)
+        # finiteness checks where values are made: doStep checks what step() writes (the outputs
+        # and locals not computed on read), a refresh what it computes
+        self.step_checked = [i for i in self.real_checked if i not in self.refreshed]
+        self.refresh_checked = [i for i in self.real_checked if i in self.refreshed and i not in self.lazy]
+        self.lazy_checked = [i for i in self.real_checked if i in self.lazy]
+
+    # what _ft_get_span / _ft_set_span need to know of the value references lo .. hi - 1
+    SPAN_REFRESHED, SPAN_LAZY, SPAN_REAL = 1, 2, 4
+    SPAN_SETTABLE = (8, 16, 32)  # a Real settable in phase 0, 1, 2 (instantiated, init, stepping)
+
+    def span_flags(self, lo: int, hi: int) -> int:
+        key = lo << 32 | hi
+        f = self.spans.get(key)
+        if f is None:
+            idx = range(lo, hi)
+            f = ((self.SPAN_REFRESHED if not self.refreshed.isdisjoint(idx) else 0)
+                 | (self.SPAN_LAZY if not self.lazy.isdisjoint(idx) else 0))
+            if 0 <= lo < hi <= len(self.rows):
+                f |= self.SPAN_REAL if self.by_type["Real"].issuperset(idx) else 0
+                for bit, ok in zip(self.SPAN_SETTABLE, self.settable["Real"]):
+                    f |= bit if ok.issuperset(idx) else 0
+                self.spans[key] = f  # valid spans only: at most n^2 / 2 entries
+        return f
 
     @staticmethod
     def getter(idx: Sequence[int]):
@@ -297,6 +321,9 @@ class _Spec:
             g = itemgetter(idx[0])
             return lambda v: (g(v),)
         return itemgetter(*idx)
+
+
+_SPAN_SETTABLE = _Spec.SPAN_SETTABLE
 
 
 class FtSlave(Fmi2Slave):
@@ -325,7 +352,8 @@ class FtSlave(Fmi2Slave):
       compute_lazy_outputs(self)        optional: publish the LAZY_OUTPUTS (called when one is
                                         read, after compute_outputs() if that was due)
     Runtime helpers:
-      self.values   list of current values, index = value reference (fast path)
+      self.values   list of current values, index = value reference (fast path); update it in
+                    place, never rebind it (the status shim reads Reals from this very list)
       self.VR       namespace of value references (VR.m -> int, VR.y -> [int, int])
       self.get(name), self.set(name, value), self.vr(name)
     """
@@ -361,11 +389,14 @@ class FtSlave(Fmi2Slave):
         self._refreshed = spec.refreshed
         self._lazy = spec.lazy
         self._lazy_dirty = False
-        self._out_get = spec.getter(spec.real_checked)
+        self._out_get = spec.getter(spec.step_checked)
+        self._refresh_get = spec.getter(spec.refresh_checked)
+        self._lazy_get = spec.getter(spec.lazy_checked)
         self._real = spec.by_type["Real"]
         self._set_real_ok = spec.settable["Real"]
         self._n_vars = len(spec.rows)
-        self._masks = spec.masks
+        self._spans = spec.spans
+        self._ft_direct = spec.direct
         values = self.values
         # keep pythonfmu's registry populated (not used on the hot path)
         for i, r in enumerate(spec.rows):
@@ -482,7 +513,7 @@ class FtSlave(Fmi2Slave):
         self._dirty = self._has_ft  # refreshed outputs follow the new time and state when read
         s = sum(self._out_get(self.values))
         if s - s != 0.0:  # NaN or inf somewhere (or overflow of the sum: re-checked)
-            bad = self._first_nonfinite(self._spec.real_checked)
+            bad = self._first_nonfinite(self._spec.step_checked)
             if bad is not None:
                 v = self.values
                 return self._fail(f"doStep at t={current_time!r}: {self._spec.rows[bad].name} became "
@@ -554,17 +585,22 @@ class FtSlave(Fmi2Slave):
 
     # the same for the consecutive value references lo .. hi - 1 (the status shim's fast path)
     def _ft_get_span(self, lo: int, hi: int) -> List[float]:
-        refreshed, lazy, real, _ = self._masks
-        if self._dirty and self._phase == 2 and refreshed.find(1, lo, hi) >= 0:
+        f = self._spans.get(lo << 32 | hi)
+        if f is None:
+            f = self._spec.span_flags(lo, hi)
+        if f & 1 and self._dirty and self._phase == 2:  # _Spec.SPAN_REFRESHED
             self._refresh()
-        if self._lazy_dirty and lazy.find(1, lo, hi) >= 0:
+        if f & 2 and self._lazy_dirty:  # SPAN_LAZY
             self._refresh_lazy()
-        if hi <= self._n_vars and real.find(0, lo, hi) < 0:
+        if f & 4:  # SPAN_REAL
             return self.values[lo:hi]
         return self.get_real(list(range(lo, hi)))
 
     def _ft_set_span(self, lo: int, hi: int, values) -> None:
-        if hi <= self._n_vars and self._masks[3][self._phase if self._phase < 3 else 2].find(0, lo, hi) < 0:
+        f = self._spans.get(lo << 32 | hi)
+        if f is None:
+            f = self._spec.span_flags(lo, hi)
+        if f & _SPAN_SETTABLE[self._phase if self._phase < 3 else 2]:
             self.values[lo:hi] = values
             self._dirty = self._has_ft
             s = sum(values)
@@ -580,6 +616,10 @@ class FtSlave(Fmi2Slave):
             self.compute_outputs()
         except Exception:  # noqa: BLE001
             self._fail(f"computing the outputs at t={self._time!r} failed: {_describe()}")
+            return
+        s = sum(self._refresh_get(self.values))
+        if s - s != 0.0:
+            self._check_computed(self._spec.refresh_checked)
 
     def _refresh_lazy(self):
         self._lazy_dirty = False
@@ -589,6 +629,16 @@ class FtSlave(Fmi2Slave):
             self.compute_lazy_outputs()
         except Exception:  # noqa: BLE001
             self._fail(f"computing the outputs at t={self._time!r} failed: {_describe()}")
+            return
+        s = sum(self._lazy_get(self.values))
+        if s - s != 0.0:
+            self._check_computed(self._spec.lazy_checked)
+
+    def _check_computed(self, idx):
+        bad = self._first_nonfinite(idx)
+        if bad is not None:
+            self._fail(f"computing the outputs at t={self._time!r}: {self._spec.rows[bad].name} "
+                       f"is not finite ({self.values[bad]!r})")
 
     def _slow_set(self, typ: str, vrs, values):
         spec = self._spec

@@ -19,11 +19,15 @@ import ctypes
 import itertools
 from ctypes import byref
 
-_memmove = ctypes.memmove
-_double = ctypes.c_double
+from fmpy.fmi1 import calloc, free
+from fmpy.fmi2 import (FMU2Slave, fmi2Boolean, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Integer, fmi2Real)
 
 from . import kernel
 from .system import Component, System
+
+_memmove = ctypes.memmove
+_double = ctypes.c_double
 
 GAUSS_SEIDEL = "gauss-seidel"
 JACOBI = "jacobi"
@@ -54,8 +58,6 @@ def _log_message(env, instance, status, category, message):
 
 
 def _make_logger():
-    from fmpy.fmi2 import fmi2CallbackLoggerTYPE
-
     return fmi2CallbackLoggerTYPE(_log_message)
 
 
@@ -66,10 +68,6 @@ class Slave:
     """One instantiated FMU with pre-built arrays for its outputs and connected inputs."""
 
     def __init__(self, comp: Component, logging_on: bool = True, connected=()):
-        from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions
-        from fmpy.fmi2 import fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE
-        from fmpy.fmi1 import calloc, free
-
         global _LOGGER
         if _LOGGER is None:
             _LOGGER = _make_logger()
@@ -139,8 +137,6 @@ class Slave:
         self.call("fmi2ExitInitializationMode")
 
     def _set_parameters(self):
-        from fmpy.fmi2 import fmi2Boolean, fmi2Integer, fmi2Real
-
         by_type = {"Real": ([], []), "Integer": ([], []), "Boolean": ([], [])}
         for name, (typ, value) in self.comp.parameters.items():
             vrs, vals = by_type[typ]
@@ -189,12 +185,14 @@ class Slave:
 
 class _InputGroup:
     """Inputs of one component set together: copied from the source output arrays in contiguous
-    runs (one memmove each), then set with one call."""
+    runs (one memmove each), then set with one call, in value-reference order (an FMU can take
+    consecutive value references as one block)."""
 
     __slots__ = ("slave", "vr", "values", "runs", "n")  # n: ctypes.c_size_t
 
     def __init__(self, slave: Slave, conns, slaves):
         self.slave = slave
+        conns = sorted(conns, key=lambda c: slave.comp.variables[c.dst_var].vr)
         self.vr, self.values = slave.inputs([c.dst_var for c in conns])
         self.n = ctypes.c_size_t(len(conns))
         size = ctypes.sizeof(ctypes.c_double)

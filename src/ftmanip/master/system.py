@@ -14,6 +14,10 @@ import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from fmpy import extract, read_model_description
+from fmpy.ssp.ssd import ns, read_ssd
+from lxml import etree
+
 
 class SystemError_(Exception):
     """A bad SSP; the message is one line naming the element."""
@@ -93,9 +97,6 @@ def _convert(param, var: Variable, comp: str):
 
 
 def _default_experiment(path: Path):
-    from lxml import etree
-    from fmpy.ssp.ssd import ns
-
     with zipfile.ZipFile(path) as z:
         root = etree.parse(z.open("SystemStructure.ssd")).getroot()
     de = root.find("ssd:DefaultExperiment", namespaces=ns)
@@ -120,9 +121,6 @@ def _feedthrough(md) -> dict:
 
 def load_ssp(path) -> System:
     """Read, check and unpack an .ssp.  Raises SystemError_ with a one-line message."""
-    from fmpy import extract, read_model_description
-    from fmpy.ssp.ssd import read_ssd
-
     path = Path(path)
     if not path.is_file():
         raise SystemError_(f"{path}: no such file")

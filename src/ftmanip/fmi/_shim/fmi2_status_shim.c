@@ -17,7 +17,8 @@
  * Fast path (measured: pythonfmu's wrapper costs about 1.3 us per call, this path about 0.3 us):
  * fmi2GetReal, fmi2SetReal and fmi2DoStep call the Python slave's get_real / set_real / do_step
  * (for consecutive value references _ft_get_span / _ft_set_span, same results without the per-
- * element work) directly, with the bound methods looked up once, instead of through pythonfmu's C++ wrapper
+ * element work; values that need no Python code to be read, as the slave's _ft_direct mask says,
+ * straight from its value list) directly, with the bound methods looked up once, instead of through pythonfmu's C++ wrapper
  * (which looks each method up by name, builds lists element by element and scans the log queue
  * through several attribute lookups on every call). Same methods, same arguments, same log
  * handling, so the results are identical. The slave is handed over by ftmanip.fmi.slave at
@@ -76,6 +77,10 @@ typedef struct {
     PyObject* queue;
     PyObject* get_span;           /* optional: the same for consecutive value references */
     PyObject* set_span;
+    PyObject* values;             /* optional: the slave's value list (never rebound) and ...      */
+    PyObject* direct;             /* ... a bytes mask of the value references read straight from it */
+    const char* direct_mask;
+    size_t direct_len;
 } Shim;
 
 static void* lib = NULL;
@@ -160,6 +165,8 @@ static struct {
     PyObject* (*FloatFromDouble)(double);
     double (*FloatAsDouble)(PyObject*);
     ptrdiff_t (*ListSize)(PyObject*);
+    char* (*BytesAsString)(PyObject*);
+    ptrdiff_t (*BytesSize)(PyObject*);
     PyObject* (*ListGetItem)(PyObject*, ptrdiff_t);
     ptrdiff_t (*ObjectSize)(PyObject*);
     PyObject* (*SequenceGetItem)(PyObject*, ptrdiff_t);
@@ -193,6 +200,8 @@ static int py_available(void)
     PYSYM(FloatFromDouble, "PyFloat_FromDouble");
     PYSYM(FloatAsDouble, "PyFloat_AsDouble");
     PYSYM(ListSize, "PyList_Size");
+    PYSYM(BytesAsString, "PyBytes_AsString");
+    PYSYM(BytesSize, "PyBytes_Size");
     PYSYM(ListGetItem, "PyList_GetItem");
     PYSYM(ObjectSize, "PyObject_Size");
     PYSYM(SequenceGetItem, "PySequence_GetItem");
@@ -213,10 +222,12 @@ static void fast_drop(Shim* s)
     if (!s->get_real) return;
     int g = py.GILState_Ensure();
     py.DecRef(s->get_real); py.DecRef(s->set_real); py.DecRef(s->do_step); py.DecRef(s->queue);
-    if (s->get_span) py.DecRef(s->get_span);
-    if (s->set_span) py.DecRef(s->set_span);
+    PyObject* opt[] = {s->get_span, s->set_span, s->values, s->direct};
+    for (int i = 0; i < 4; i++) if (opt[i]) py.DecRef(opt[i]);
     py.GILState_Release(g);
-    s->get_real = s->set_real = s->do_step = s->queue = s->get_span = s->set_span = NULL;
+    s->get_real = s->set_real = s->do_step = s->queue = s->get_span = s->set_span = s->values = s->direct = NULL;
+    s->direct_mask = NULL;
+    s->direct_len = 0;
 }
 
 /* Take the slave that ftmanip.fmi.slave created during the real fmi2Instantiate / fmi2Reset. */
@@ -237,6 +248,14 @@ static void fast_attach(Shim* s)
         s->queue = py.GetAttrString(slave, "log_queue");
         s->get_span = py.GetAttrString(slave, "_ft_get_span");
         s->set_span = py.GetAttrString(slave, "_ft_set_span");
+        s->values = py.GetAttrString(slave, "values");
+        s->direct = py.GetAttrString(slave, "_ft_direct");
+        ptrdiff_t nv = s->values ? py.ListSize(s->values) : -1;
+        ptrdiff_t nd = s->direct ? py.BytesSize(s->direct) : -1;
+        if (nv >= 0 && nd >= 0 && nd <= nv) {
+            s->direct_mask = py.BytesAsString(s->direct);
+            s->direct_len = (size_t)nd;
+        }
     }
     if (py.ErrOccurred()) py.ErrClear();
     PyObject* objs[] = {name, slave, take, mod};
@@ -244,10 +263,11 @@ static void fast_attach(Shim* s)
     int complete = s->get_real && s->set_real && s->do_step && s->queue;
     py.GILState_Release(g);
     if (!complete) {
-        PyObject* o[] = {s->get_real, s->set_real, s->do_step, s->queue, s->get_span, s->set_span};
-        s->get_real = s->set_real = s->do_step = s->queue = s->get_span = s->set_span = NULL;
+        PyObject* o[] = {s->get_real, s->set_real, s->do_step, s->queue, s->get_span, s->set_span,
+                         s->values, s->direct};
+        s->get_real = s->set_real = s->do_step = s->queue = s->get_span = s->set_span = s->values = s->direct = NULL;
         g = py.GILState_Ensure();
-        for (int i = 0; i < 6; i++) if (o[i]) py.DecRef(o[i]);
+        for (int i = 0; i < 8; i++) if (o[i]) py.DecRef(o[i]);
         py.GILState_Release(g);
     }
 }
@@ -305,11 +325,33 @@ static int consecutive(const fmi2ValueReference vr[], size_t n)
     return n > 0;
 }
 
+/* Values that need no Python code (no output computed on read): copied from the value list. */
+static int direct_get(Shim* s, const fmi2ValueReference vr[], size_t n, fmi2Real v[])
+{
+    const char* m = s->direct_mask;
+    if (!m) return 0;
+    for (size_t i = 0; i < n; i++)
+        if (vr[i] >= s->direct_len || !m[vr[i]]) return 0;
+    for (size_t i = 0; i < n; i++) {
+        PyObject* x = py.ListGetItem(s->values, (ptrdiff_t)vr[i]);  /* borrowed */
+        v[i] = x ? py.FloatAsDouble(x) : 0.0;
+    }
+    if (py.ErrOccurred()) {  /* not a float (a bug of the slave): let Python say it */
+        py.ErrClear();
+        return 0;
+    }
+    return 1;
+}
+
 static fmi2Status fast_get_real(Shim* s, const fmi2ValueReference vr[], size_t n, fmi2Real v[])
 {
     int g = py.GILState_Ensure();
     s->worst = fmi2OK;
     fmi2Status st = fmi2OK;
+    if (direct_get(s, vr, n, v)) {
+        py.GILState_Release(g);
+        return fmi2OK;
+    }
     PyObject *a = NULL, *b = NULL, *res = NULL;
     if (s->get_span && consecutive(vr, n)) {  /* get_span(lo, hi) = get_real(range(lo, hi)) */
         a = py.LongFromUnsignedLong(vr[0]);
