@@ -1,89 +1,80 @@
 """Where a co-simulation macro step goes (run: python benchmarks/bench_breakdown.py; needs
-ftmanip build).  Prints microseconds per step for: the whole Gauss-Seidel step of our master,
-the master's own Python (the FMI calls replaced by no-ops), the slaves' Python driven directly
-(the same 8 calls as Python method calls, no FMI) and the in-process reference."""
+ftmanip build).  Microseconds per step of our master's loop (FixedStepAlgorithm.run, outputs
+recorded every 10 steps as ``ftmanip run`` does, no instantiation) over 3 x 30000 steps of the
+corrected scenario, best of the three, with the layers switched on and off:
 
+  - the master's loop in C (master/_kernel.c) or in Python (FTMANIP_MASTER_KERNEL=0);
+  - the status shim's fast path into the Python slaves or pythonfmu's C++ wrapper
+    (FTMANIP_FMI_FASTPATH=0);
+  - the models replaced by no-ops (what is left is master, FMI and slave glue);
+and the in-process reference over the same 9 s.  Each configuration runs in its own process.
+"""
+
+import json
+import os
+import subprocess
 import sys
-import time
-from pathlib import Path
 
-from ftmanip import reference, scenarios
+CHILD = r"""
+import gc, json, sys, time
 from ftmanip.build import SSP_DIR
 from ftmanip.master.algorithm import FixedStepAlgorithm, Slave
+from ftmanip.master.recorder import OutputRecorder
 from ftmanip.master.system import load_ssp
-
-N, H = 20000, 1e-4
-
-
-def loop(algo):
+H, N, EVERY = 1e-4, 30000, 10
+system = load_ssp(SSP_DIR / "Manipulator_corrected.ssp")
+slaves = {n: Slave(c, connected={x.src_var for x in system.connections if x.src == n})
+          for n, c in system.components.items()}
+for s in slaves.values():
+    s.initialize(0.0, 10.0)
+algo = FixedStepAlgorithm(system, slaves)
+if sys.argv[1] == "stub":
+    from ftmanip.fmi.slave import FtSlave
+    for o in [o for o in gc.get_objects() if isinstance(o, FtSlave)]:
+        o.step = lambda t, h: None
+        o.compute_outputs = o.compute_lazy_outputs = lambda: None
+rec = OutputRecorder(slaves, 3 * N // EVERY + 1, EVERY)
+best = 1e9
+for i in range(3):
     t0 = time.perf_counter()
-    for k in range(N):
-        t = k * H
-        algo.communicate(t, k % 10 == 0)
-        algo.step(t, H)
-    return 1e6 * (time.perf_counter() - t0) / N
+    algo.run(i * N, (i + 1) * N, 0.0, H, EVERY, rec)
+    best = min(best, (time.perf_counter() - t0) / N * 1e6)
+print(json.dumps(best))
+"""
+
+REFERENCE = r"""
+import json, time
+from ftmanip import reference, scenarios
+t0 = time.perf_counter()
+reference.simulate(scenarios.CORRECTED, stop_time=9.0)
+print(json.dumps((time.perf_counter() - t0) / 90000 * 1e6))
+"""
+
+CONFIGS = [
+    ("master loop in C, shim fast path (as shipped)", {}, "models"),
+    ("master loop in Python, shim fast path", {"FTMANIP_MASTER_KERNEL": "0"}, "models"),
+    ("master loop in C, pythonfmu's wrapper", {"FTMANIP_FMI_FASTPATH": "0"}, "models"),
+    ("master loop in Python, pythonfmu's wrapper (the design before)",
+     {"FTMANIP_MASTER_KERNEL": "0", "FTMANIP_FMI_FASTPATH": "0"}, "models"),
+    ("as shipped, models replaced by no-ops (master + FMI + glue)", {}, "stub"),
+]
+
+
+def child(code, env=None, *args):
+    p = subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True,
+                       env=dict(os.environ, **(env or {})))
+    if p.returncode != 0:
+        raise SystemExit(p.stderr.strip().splitlines()[-1])
+    return json.loads(p.stdout.strip().splitlines()[-1])
 
 
 def main():
-    system = load_ssp(SSP_DIR / "Manipulator_corrected.ssp")
-    slaves = {n: Slave(c, connected={x.src_var for x in system.connections if x.src == n})
-              for n, c in system.components.items()}
-    for s in slaves.values():
-        s.initialize(0.0, 10.0)
-    algo = FixedStepAlgorithm(system, slaves)
-    whole = loop(algo)
-    for s in slaves.values():
-        s._getReal = s._setReal = s._doStepRaw = lambda *a: 0
-    master_only = loop(algo)
-    slaves_py = python_slaves()
-    t0 = time.perf_counter()
-    reference.simulate(scenarios.CORRECTED, stop_time=N * H)
-    ref = 1e6 * (time.perf_counter() - t0) / N
-    print("| part | us per step |\n|---|---|")
-    print(f"| whole Gauss-Seidel step, our master and the three FMUs | {whole:.1f} |")
-    print(f"| our master's Python alone (FMI calls as no-ops) | {master_only:.1f} |")
-    print(f"| the slaves' Python alone (the 8 calls as Python method calls) | {slaves_py:.1f} |")
-    print(f"| ... of which the models (the in-process reference) | {ref:.1f} |")
-    print(f"| ctypes and pythonfmu's C++ wrapper (the rest) | {whole - master_only - slaves_py:.1f} |")
-    system.close()
-
-
-def python_slaves():
-    """The three slave classes instantiated in Python (no FMI) and driven like one GS step."""
-    root = Path(__file__).resolve().parents[1] / "fmus"
-    for name in ("Manipulator3DOF", "FiniteTimeController", "ReferenceTrajectory"):
-        sys.path.insert(0, str(root / name))
-    from FiniteTimeController import FiniteTimeController
-    from Manipulator3DOF import Manipulator3DOF
-    from ReferenceTrajectory import ReferenceTrajectory
-
-    from ftmanip.ssp import scenario_parameters
-
-    params = scenario_parameters(scenarios.CORRECTED)
-
-    def make(cls, comp):
-        s = cls(instance_name=comp)
-        s.setup_experiment(0.0)
-        s.enter_initialization_mode()
-        for k, v in params[comp].items():
-            s.set(k, v)
-        s.exit_initialization_mode()
-        return s
-
-    pl, ct, tr = make(Manipulator3DOF, "plant"), make(FiniteTimeController, "controller"), make(ReferenceTrajectory, "trajectory")
-    vx = [pl.vr(f"x[{j}]") for j in (1, 2, 3)]
-    vr = [tr.vr(f"{q}[{j}]") for q in ("xd", "vd", "ad") for j in (1, 2, 3)]
-    vin = [ct.vr(f"{q}[{j}]") for q in ("x", "xd", "vd", "ad") for j in (1, 2, 3)]
-    vu, vpu = [ct.vr(f"u[{j}]") for j in (1, 2, 3)], [pl.vr(f"u[{j}]") for j in (1, 2, 3)]
-    t0 = time.perf_counter()
-    for k in range(N):
-        t = k * H
-        ct.set_real(vin, pl.get_real(vx) + tr.get_real(vr))
-        pl.set_real(vpu, ct.get_real(vu))
-        pl.do_step(t, H)
-        tr.do_step(t, H)
-        ct.do_step(t, H)
-    return 1e6 * (time.perf_counter() - t0) / N
+    rows = [(name, child(CHILD, env, mode)) for name, env, mode in CONFIGS]
+    rows.append(("in-process reference (ftmanip reference, same mathematics)", child(REFERENCE)))
+    ref = rows[-1][1]
+    print("| configuration | us per step | ratio to the reference |\n|---|---|---|")
+    for name, us in rows:
+        print(f"| {name} | {us:.1f} | {us / ref:.2f} |")
 
 
 if __name__ == "__main__":
