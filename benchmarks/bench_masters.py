@@ -5,7 +5,7 @@ in a fresh subprocess of this one run: our master (``ftmanip run``), the in-proc
     python benchmarks/bench_masters.py [--stop-time 10] [--repeat 1]
 
 Prints a Markdown table (wall seconds of the run itself, without process start and imports;
-microseconds per macro step; ratio to our master).  Needs ``ftmanip build`` first.
+microseconds per macro step; ratios to our master and to the reference).  Builds what is stale first.
 """
 
 import argparse
@@ -51,6 +51,9 @@ def main():
     ap.add_argument("--ssp", default="ssp/Manipulator_corrected.ssp")
     a = ap.parse_args()
     steps = round(a.stop_time / a.step)
+    from ftmanip.build import build_all
+
+    list(build_all())  # rebuild what is stale (a no-op otherwise)
     rows = []
     for name, stmt in RUN.items():
         best = None
@@ -64,15 +67,20 @@ def main():
             wall = json.loads(p.stdout.strip().splitlines()[-1])
             best = wall if best is None else min(best, wall)
         rows.append((name, best))
-    ours = rows[0][1]
+    ours, ref = rows[0][1], rows[1][1]
     print(f"{platform.node()}: {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, "
           f"Python {platform.python_version()}; {a.stop_time:g} s simulated, {steps} macro steps, best of {a.repeat}\n")
-    print("| master | wall (s) | us per macro step | ratio to our master |\n|---|---|---|---|")
+    print("| master | wall (s) | us per macro step | ratio to our master | ratio to the reference |\n"
+          "|---|---|---|---|---|")
+
+    def ratio(x, y):
+        return f"{x / y:.2f}" if isinstance(y, float) else ""
+
     for name, wall in rows:
         if isinstance(wall, str):
-            print(f"| {name} | failed: {wall} | | |")
+            print(f"| {name} | failed: {wall} | | | |")
         else:
-            print(f"| {name} | {wall:.2f} | {1e6 * wall / steps:.1f} | {wall / ours:.2f} |")
+            print(f"| {name} | {wall:.2f} | {1e6 * wall / steps:.1f} | {ratio(wall, ours)} | {ratio(wall, ref)} |")
 
 
 if __name__ == "__main__":

@@ -286,9 +286,10 @@ class _Spec:
         def mask(idx):  # bytes with 1 at the given value references: spans test in one find()
             return bytes(1 if i in idx else 0 for i in range(len(rows)))
         self.spans: Dict[int, int] = {}  # span_flags cache: lo << 32 | hi -> flags
-        # Reals that getReal hands out as they are (nothing computed on read): the shim reads
-        # them from the value list itself
-        self.direct = mask(by_type["Real"] - self.refreshed)
+        # for the status shim, which reads and writes the value list itself: the Reals getReal
+        # hands out as they are (nothing computed on read), then the Real inputs (settable in
+        # every state; set_real only marks the computed outputs stale)
+        self.direct = mask(by_type["Real"] - self.refreshed) + mask(by_type["Real"] & inputs)
         # finiteness checks where values are made: doStep checks what step() writes (the outputs
         # and locals not computed on read), a refresh what it computes
         self.step_checked = [i for i in self.real_checked if i not in self.refreshed]

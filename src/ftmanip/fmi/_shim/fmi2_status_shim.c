@@ -17,8 +17,8 @@
  * Fast path (measured: pythonfmu's wrapper costs about 1.3 us per call, this path about 0.3 us):
  * fmi2GetReal, fmi2SetReal and fmi2DoStep call the Python slave's get_real / set_real / do_step
  * (for consecutive value references _ft_get_span / _ft_set_span, same results without the per-
- * element work; values that need no Python code to be read, as the slave's _ft_direct mask says,
- * straight from its value list) directly, with the bound methods looked up once, instead of through pythonfmu's C++ wrapper
+ * element work; Reals that need no Python code to be read or set, as the slave's _ft_direct masks
+ * say, straight from and into its value list) directly, with the bound methods looked up once, instead of through pythonfmu's C++ wrapper
  * (which looks each method up by name, builds lists element by element and scans the log queue
  * through several attribute lookups on every call). Same methods, same arguments, same log
  * handling, so the results are identical. The slave is handed over by ftmanip.fmi.slave at
@@ -28,6 +28,7 @@
  */
 #define _GNU_SOURCE
 #include <dlfcn.h>
+#include <math.h>
 #include <stdarg.h>
 #include <stddef.h>
 #include <stdio.h>
@@ -81,6 +82,11 @@ typedef struct {
     PyObject* direct;             /* ... a bytes mask of the value references read straight from it */
     const char* direct_mask;
     size_t direct_len;
+    PyObject* slave;              /* optional: for stores straight into values (Real inputs) */
+    PyObject* dirty_name;         /* "_dirty", set to True after such a store if has_ft */
+    const char* set_mask;
+    size_t set_len;
+    int has_ft;
 } Shim;
 
 static void* lib = NULL;
@@ -177,6 +183,11 @@ static struct {
     PyObject* (*ErrOccurred)(void);
     void (*ErrFetch)(PyObject**, PyObject**, PyObject**);
     void (*ErrClear)(void);
+    PyObject* None;
+    PyObject* True;
+    int (*ListSetItem)(PyObject*, ptrdiff_t, PyObject*);
+    int (*ObjectSetAttr)(PyObject*, PyObject*, PyObject*);
+    PyObject* (*UnicodeFromString)(const char*);
 } py;
 static int py_state = 0; /* 0 unresolved, 1 available, -1 unavailable */
 
@@ -212,6 +223,11 @@ static int py_available(void)
     PYSYM(ErrOccurred, "PyErr_Occurred");
     PYSYM(ErrFetch, "PyErr_Fetch");
     PYSYM(ErrClear, "PyErr_Clear");
+    PYSYM(None, "_Py_NoneStruct");
+    PYSYM(True, "_Py_TrueStruct");
+    PYSYM(ListSetItem, "PyList_SetItem");
+    PYSYM(ObjectSetAttr, "PyObject_SetAttr");
+    PYSYM(UnicodeFromString, "PyUnicode_FromString");
 #undef PYSYM
     py_state = 1;
     return 1;
@@ -222,12 +238,13 @@ static void fast_drop(Shim* s)
     if (!s->get_real) return;
     int g = py.GILState_Ensure();
     py.DecRef(s->get_real); py.DecRef(s->set_real); py.DecRef(s->do_step); py.DecRef(s->queue);
-    PyObject* opt[] = {s->get_span, s->set_span, s->values, s->direct};
-    for (int i = 0; i < 4; i++) if (opt[i]) py.DecRef(opt[i]);
+    PyObject* opt[] = {s->get_span, s->set_span, s->values, s->direct, s->slave, s->dirty_name};
+    for (int i = 0; i < 6; i++) if (opt[i]) py.DecRef(opt[i]);
     py.GILState_Release(g);
     s->get_real = s->set_real = s->do_step = s->queue = s->get_span = s->set_span = s->values = s->direct = NULL;
-    s->direct_mask = NULL;
-    s->direct_len = 0;
+    s->slave = s->dirty_name = NULL;
+    s->direct_mask = s->set_mask = NULL;
+    s->direct_len = s->set_len = 0;
 }
 
 /* Take the slave that ftmanip.fmi.slave created during the real fmi2Instantiate / fmi2Reset. */
@@ -249,13 +266,21 @@ static void fast_attach(Shim* s)
         s->get_span = py.GetAttrString(slave, "_ft_get_span");
         s->set_span = py.GetAttrString(slave, "_ft_set_span");
         s->values = py.GetAttrString(slave, "values");
-        s->direct = py.GetAttrString(slave, "_ft_direct");
+        s->direct = py.GetAttrString(slave, "_ft_direct");  /* bytes: [0, n) get mask, [n, 2n) set mask */
+        PyObject* ft = py.GetAttrString(slave, "_has_ft");
+        s->dirty_name = py.UnicodeFromString("_dirty");
         ptrdiff_t nv = s->values ? py.ListSize(s->values) : -1;
         ptrdiff_t nd = s->direct ? py.BytesSize(s->direct) : -1;
-        if (nv >= 0 && nd >= 0 && nd <= nv) {
+        if (nv >= 0 && nd == 2 * nv && ft && s->dirty_name) {
             s->direct_mask = py.BytesAsString(s->direct);
-            s->direct_len = (size_t)nd;
+            s->direct_len = (size_t)nv;
+            s->set_mask = s->direct_mask + nv;
+            s->set_len = (size_t)nv;
+            s->has_ft = py.ObjectIsTrue(ft) == 1;
+            s->slave = slave;
+            py.IncRef(slave);
         }
+        if (ft) py.DecRef(ft);
     }
     if (py.ErrOccurred()) py.ErrClear();
     PyObject* objs[] = {name, slave, take, mod};
@@ -264,10 +289,13 @@ static void fast_attach(Shim* s)
     py.GILState_Release(g);
     if (!complete) {
         PyObject* o[] = {s->get_real, s->set_real, s->do_step, s->queue, s->get_span, s->set_span,
-                         s->values, s->direct};
+                         s->values, s->direct, s->slave, s->dirty_name};
         s->get_real = s->set_real = s->do_step = s->queue = s->get_span = s->set_span = s->values = s->direct = NULL;
+        s->slave = s->dirty_name = NULL;
+        s->direct_mask = s->set_mask = NULL;
+        s->direct_len = s->set_len = 0;
         g = py.GILState_Ensure();
-        for (int i = 0; i < 8; i++) if (o[i]) py.DecRef(o[i]);
+        for (int i = 0; i < 10; i++) if (o[i]) py.DecRef(o[i]);
         py.GILState_Release(g);
     }
 }
@@ -281,7 +309,7 @@ static void fast_flush(Shim* s)
         if (!m) break;
         PyObject *st = py.GetAttrString(m, "status"), *cat = py.GetAttrString(m, "category"),
                  *msg = py.GetAttrString(m, "msg");
-        PyObject *cs = cat ? py.ObjectStr(cat) : NULL, *ms = msg ? py.ObjectStr(msg) : NULL;
+        PyObject *cs = cat && cat != py.None ? py.ObjectStr(cat) : NULL, *ms = msg ? py.ObjectStr(msg) : NULL;
         long status = st ? py.LongAsLong(st) : fmi2Error;
         const char* c = cs ? py.UnicodeAsUTF8(cs) : "";
         const char* t = ms ? py.UnicodeAsUTF8(ms) : "";
@@ -379,11 +407,37 @@ static fmi2Status fast_get_real(Shim* s, const fmi2ValueReference vr[], size_t n
     return merge(s, st);
 }
 
+/* Finite values of Real inputs (always settable, nothing to do but mark the computed outputs
+   stale, as set_real does): stored straight into the value list. */
+static int direct_set(Shim* s, const fmi2ValueReference vr[], size_t n, const fmi2Real v[])
+{
+    const char* m = s->set_mask;
+    if (!m) return 0;
+    for (size_t i = 0; i < n; i++)
+        if (vr[i] >= s->set_len || !m[vr[i]] || !isfinite(v[i])) return 0;
+    for (size_t i = 0; i < n; i++) {
+        PyObject* x = py.FloatFromDouble(v[i]);
+        if (!x || py.ListSetItem(s->values, (ptrdiff_t)vr[i], x) != 0) {  /* steals x */
+            py.ErrClear();
+            return 0;  /* the Python path then sets them all (and reports what failed) */
+        }
+    }
+    if (s->has_ft && py.ObjectSetAttr(s->slave, s->dirty_name, py.True) != 0) {
+        py.ErrClear();
+        return 0;
+    }
+    return 1;
+}
+
 static fmi2Status fast_set_real(Shim* s, const fmi2ValueReference vr[], size_t n, const fmi2Real v[])
 {
     int g = py.GILState_Ensure();
     s->worst = fmi2OK;
     fmi2Status st = fmi2OK;
+    if (direct_set(s, vr, n, v)) {
+        py.GILState_Release(g);
+        return fmi2OK;
+    }
     PyObject *a = NULL, *b = NULL, *res = NULL;
     PyObject* vals = py.TupleNew((ptrdiff_t)n);
     if (vals)
