@@ -181,3 +181,21 @@ def test_c_kernel_equals_the_python_loop(algorithm, built, monkeypatch):
     assert a.dtype.names == b.dtype.names and all(np.array_equal(a[n], b[n]) for n in a.dtype.names)
     assert msg_a == msg_b and re.search(r"controller: fmi2GetReal at t = 0\.(8|799)", msg_a)
     assert all(np.array_equal(res_a[n], res_b[n]) for n in res_a.dtype.names)
+
+
+def test_shim_fast_path_equals_pythonfmus_wrapper(tmp_path, built):
+    """The FMUs' status shim calls the Python slaves directly (docs/notes/fmi-glue.md); with
+    FTMANIP_FMI_FASTPATH=0 every call goes through pythonfmu's C++ wrapper: same closed loop,
+    bit for bit."""
+    import os
+
+    out = tmp_path / "slow.npy"
+    code = ("import numpy, sys; from ftmanip.master import simulate; "
+            f"numpy.save(sys.argv[1], simulate({str(CORRECTED_SSP)!r}, stop_time=0.4))")
+    p = subprocess.run([sys.executable, "-c", code, str(out)], capture_output=True, text=True, timeout=300,
+                       env=dict(os.environ, FTMANIP_FMI_FASTPATH="0"))
+    assert p.returncode == 0, p.stderr
+    slow = np.load(out)
+    fast = simulate(CORRECTED_SSP, stop_time=0.4)
+    assert slow.dtype.names == fast.dtype.names
+    assert all(np.array_equal(slow[n], fast[n]) for n in fast.dtype.names)
