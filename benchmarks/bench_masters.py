@@ -2,7 +2,7 @@
 in a fresh subprocess of this one run: our master (``ftmanip run``), the in-process reference
 (``ftmanip reference``), libcosim, fmpy's ``simulate_ssp`` and Ecos on the same .ssp.
 
-    python benchmarks/bench_masters.py [--stop-time 10] [--repeat 1]
+    python benchmarks/bench_masters.py [--stop-time 10] [--repeat 1] [--only]
 
 Prints a Markdown table (wall seconds of the run itself, without process start and imports;
 microseconds per macro step; ratios to our master and to the reference).  Builds what is stale first.
@@ -49,24 +49,28 @@ def main():
     ap.add_argument("--step", type=float, default=1e-4, help="only for the per-step figure (the SSP's step)")
     ap.add_argument("--repeat", type=int, default=1, help="best of N runs per master")
     ap.add_argument("--ssp", default="ssp/Manipulator_corrected.ssp")
+    ap.add_argument("--only", action="store_true",
+                    help="only our master and the reference (the first two rows), runs interleaved")
     a = ap.parse_args()
     steps = round(a.stop_time / a.step)
     from ftmanip.build import build_all
 
     list(build_all())  # rebuild what is stale (a no-op otherwise)
-    rows = []
-    for name, stmt in RUN.items():
-        best = None
-        for _ in range(a.repeat):
+    masters = list(RUN.items())[:2] if a.only else list(RUN.items())
+    best = {name: None for name, _ in masters}
+    # interleaved (each master once per round) so that drifts of the machine hit all alike
+    for _ in range(a.repeat):
+        for name, stmt in masters:
+            if isinstance(best[name], str):
+                continue
             p = subprocess.run([sys.executable, "-c", child_source(stmt), a.ssp, str(a.stop_time)],
                                capture_output=True, text=True)
             if p.returncode != 0:
-                err = (p.stderr.strip().splitlines() or ["failed"])[-1]
-                best = err
-                break
+                best[name] = (p.stderr.strip().splitlines() or ["failed"])[-1]
+                continue
             wall = json.loads(p.stdout.strip().splitlines()[-1])
-            best = wall if best is None else min(best, wall)
-        rows.append((name, best))
+            best[name] = wall if best[name] is None else min(best[name], wall)
+    rows = list(best.items())
     ours, ref = rows[0][1], rows[1][1]
     print(f"{platform.node()}: {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, "
           f"Python {platform.python_version()}; {a.stop_time:g} s simulated, {steps} macro steps, best of {a.repeat}\n")
