@@ -613,33 +613,26 @@ class FtSlave(Fmi2Slave):
     def _refresh(self):
         self._dirty = False
         self._lazy_dirty = True
-        try:
-            self.compute_outputs()
-        except Exception:  # noqa: BLE001
-            self._fail(f"computing the outputs at t={self._time!r} failed: {_describe()}")
-            return
-        s = sum(self._refresh_get(self.values))
-        if s - s != 0.0:
-            self._check_computed(self._spec.refresh_checked)
+        self._compute(self.compute_outputs, self._refresh_get, self._spec.refresh_checked)
 
     def _refresh_lazy(self):
         self._lazy_dirty = False
-        if self._phase != 2:
-            return
+        if self._phase == 2:
+            self._compute(self.compute_lazy_outputs, self._lazy_get, self._spec.lazy_checked)
+
+    def _compute(self, hook, getter, idx):
+        """Run an output hook; fail naming the first output it left non-finite."""
         try:
-            self.compute_lazy_outputs()
+            hook()
         except Exception:  # noqa: BLE001
             self._fail(f"computing the outputs at t={self._time!r} failed: {_describe()}")
             return
-        s = sum(self._lazy_get(self.values))
+        s = sum(getter(self.values))
         if s - s != 0.0:
-            self._check_computed(self._spec.lazy_checked)
-
-    def _check_computed(self, idx):
-        bad = self._first_nonfinite(idx)
-        if bad is not None:
-            self._fail(f"computing the outputs at t={self._time!r}: {self._spec.rows[bad].name} "
-                       f"is not finite ({self.values[bad]!r})")
+            bad = self._first_nonfinite(idx)
+            if bad is not None:
+                self._fail(f"computing the outputs at t={self._time!r}: {self._spec.rows[bad].name} "
+                           f"is not finite ({self.values[bad]!r})")
 
     def _slow_set(self, typ: str, vrs, values):
         spec = self._spec
