@@ -365,6 +365,14 @@ class FtSlave(Fmi2Slave):
 
     _PHASE_NAMES = ("instantiated", "initialization", "stepping", "failed", "terminated")
 
+    # The base's own state in slots: with pythonfmu's and a model's attributes an instance would
+    # have about 40 in its __dict__, beyond CPython's 30 for key-sharing dicts, which makes every
+    # attribute access a dict lookup (callgrind: 2 % of a closed-loop step)
+    __slots__ = ("VR", "values", "_spec", "_phase", "_time", "_dirty", "_tuned", "_unchecked",
+                 "_set_up", "_has_ft", "_refreshed", "_lazy", "_lazy_dirty", "_out_get",
+                 "_refresh_get", "_lazy_get", "_real", "_set_real_ok", "_n_vars", "_spans",
+                 "_ft_direct")
+
     # ------------------------------------------------------------------ class-level machinery
     @classmethod
     def spec(cls) -> _Spec:
