@@ -34,6 +34,7 @@ import sys
 import os
 import threading
 import traceback
+import weakref
 from dataclasses import dataclass
 from operator import itemgetter
 from types import SimpleNamespace
@@ -206,9 +207,9 @@ _PENDING = threading.local()
 
 def _ft_take_pending():
     """The FtSlave created last in this thread (once), or None."""
-    slave = getattr(_PENDING, "slave", None)
+    ref = getattr(_PENDING, "slave", None)
     _PENDING.slave = None
-    return slave
+    return ref() if ref is not None else None
 
 
 class StepFailed(Exception):
@@ -418,7 +419,7 @@ class FtSlave(Fmi2Slave):
             pv = cls_(r.name, start=r.start, getter=(lambda i=i: values[i]),
                       setter=(lambda x, i=i: values.__setitem__(i, x)), **kw)
             self.register_variable(pv, nested=False)
-        _PENDING.slave = self
+        _PENDING.slave = weakref.ref(self)  # weak: with the fast path off nobody takes it
 
     # ----------------------------------------------------------------------- subclass hooks
     def setup(self) -> None:
