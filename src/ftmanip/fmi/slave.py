@@ -224,6 +224,12 @@ def _basename(name: str) -> str:
     return name.split("[", 1)[0].replace(".", "_")
 
 
+# span flags: the span holds a refreshed output, a lazy output; it is all Real; all settable in
+# phase 0, 1, 2 (instantiated, initialization, stepping)
+_SPAN_REFRESHED, _SPAN_LAZY, _SPAN_REAL = 1, 2, 4
+_SPAN_SETTABLE = (8, 16, 32)
+
+
 class _Spec:
     """Per-class, precomputed view of the table (built once per slave class)."""
 
@@ -284,7 +290,7 @@ class _Spec:
         self.refreshed = frozenset(self.index[n] for n in [*self.feedthrough, *lazy])
         self.lazy = frozenset(self.index[n] for n in lazy)
 
-        def mask(idx):  # bytes with 1 at the given value references: spans test in one find()
+        def mask(idx):  # bytes with 1 at the given value references
             return bytes(1 if i in idx else 0 for i in range(len(rows)))
         self.spans: Dict[int, int] = {}  # span_flags cache: lo << 32 | hi -> flags
         # for the status shim, which reads and writes the value list itself: the Reals getReal
@@ -297,20 +303,18 @@ class _Spec:
         self.refresh_checked = [i for i in self.real_checked if i in self.refreshed and i not in self.lazy]
         self.lazy_checked = [i for i in self.real_checked if i in self.lazy]
 
-    # what _ft_get_span / _ft_set_span need to know of the value references lo .. hi - 1
-    SPAN_REFRESHED, SPAN_LAZY, SPAN_REAL = 1, 2, 4
-    SPAN_SETTABLE = (8, 16, 32)  # a Real settable in phase 0, 1, 2 (instantiated, init, stepping)
-
     def span_flags(self, lo: int, hi: int) -> int:
+        """What _ft_get_span / _ft_set_span need to know of the value references lo .. hi - 1
+        (_SPAN_* bits)."""
         key = lo << 32 | hi
         f = self.spans.get(key)
         if f is None:
             idx = range(lo, hi)
-            f = ((self.SPAN_REFRESHED if not self.refreshed.isdisjoint(idx) else 0)
-                 | (self.SPAN_LAZY if not self.lazy.isdisjoint(idx) else 0))
+            f = ((_SPAN_REFRESHED if not self.refreshed.isdisjoint(idx) else 0)
+                 | (_SPAN_LAZY if not self.lazy.isdisjoint(idx) else 0))
             if 0 <= lo < hi <= len(self.rows):
-                f |= self.SPAN_REAL if self.by_type["Real"].issuperset(idx) else 0
-                for bit, ok in zip(self.SPAN_SETTABLE, self.settable["Real"]):
+                f |= _SPAN_REAL if self.by_type["Real"].issuperset(idx) else 0
+                for bit, ok in zip(_SPAN_SETTABLE, self.settable["Real"]):
                     f |= bit if ok.issuperset(idx) else 0
                 self.spans[key] = f  # valid spans only: at most n^2 / 2 entries
         return f
@@ -323,9 +327,6 @@ class _Spec:
             g = itemgetter(idx[0])
             return lambda v: (g(v),)
         return itemgetter(*idx)
-
-
-_SPAN_SETTABLE = _Spec.SPAN_SETTABLE
 
 
 class FtSlave(Fmi2Slave):
@@ -586,10 +587,7 @@ class FtSlave(Fmi2Slave):
             v = self.values
             for i, x in zip(vrs, values):
                 v[i] = x
-            self._dirty = self._has_ft
-            s = sum(values)
-            if s - s != 0.0:
-                self._unchecked = True
+            self._stored(values)
             return
         self._slow_set("Real", vrs, values)
 
@@ -598,11 +596,11 @@ class FtSlave(Fmi2Slave):
         f = self._spans.get(lo << 32 | hi)
         if f is None:
             f = self._spec.span_flags(lo, hi)
-        if f & 1 and self._dirty and self._phase == 2:  # _Spec.SPAN_REFRESHED
+        if f & _SPAN_REFRESHED and self._dirty and self._phase == 2:
             self._refresh()
-        if f & 2 and self._lazy_dirty:  # SPAN_LAZY
+        if f & _SPAN_LAZY and self._lazy_dirty:
             self._refresh_lazy()
-        if f & 4:  # SPAN_REAL
+        if f & _SPAN_REAL:
             return self.values[lo:hi]
         return self.get_real(list(range(lo, hi)))
 
@@ -612,12 +610,17 @@ class FtSlave(Fmi2Slave):
             f = self._spec.span_flags(lo, hi)
         if f & _SPAN_SETTABLE[self._phase if self._phase < 3 else 2]:
             self.values[lo:hi] = values
-            self._dirty = self._has_ft
-            s = sum(values)
-            if s - s != 0.0:  # NaN or inf (or an overflowing sum): doStep names the input
-                self._unchecked = True
+            self._stored(values)
             return
         self.set_real(list(range(lo, hi)), values)
+
+    def _stored(self, values):
+        """After Reals were stored: the computed outputs are stale, and a non-finite value (or an
+        overflowing sum) makes the next doStep check the inputs and name the bad one."""
+        self._dirty = self._has_ft
+        s = sum(values)
+        if s - s != 0.0:
+            self._unchecked = True
 
     def _refresh(self):
         self._dirty = False
