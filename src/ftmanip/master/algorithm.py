@@ -247,7 +247,7 @@ def dependency_order(system: System) -> list[str]:
 class FixedStepAlgorithm:
     """Fixed-step master algorithm over the slaves of a system."""
 
-    def __init__(self, system: System, slaves: dict, algorithm: str = GAUSS_SEIDEL, use_kernel: bool = True):
+    def __init__(self, system: System, slaves: dict, algorithm: str = GAUSS_SEIDEL):
         if algorithm not in ALGORITHMS:
             raise ValueError(f"algorithm = {algorithm!r} is not allowed: must be one of {', '.join(ALGORITHMS)}")
         self.algorithm = algorithm
@@ -266,16 +266,11 @@ class FixedStepAlgorithm:
             self.late.append(_InputGroup(slaves[name], l_, slaves) if l_ else None)
         self._ordered = [slaves[n] for n in self.order]
         self._late = [g for g in self.late if g is not None]
-        self._kernel = kernel.load() if use_kernel else None
+        self._kernel = kernel.load()  # None: no C compiler, or FTMANIP_MASTER_KERNEL=0
         if self._kernel is not None:
             self._plain, self._plain_calls = self._program(full=False)
             self._fail_k, self._fail_op, self._rows = ctypes.c_longlong(), ctypes.c_longlong(), ctypes.c_longlong()
             self._full_for, self._full = None, None  # the recorded points' program, for that observer
-
-    @property
-    def in_c(self) -> bool:
-        """True if the communication points run in the C kernel."""
-        return self._kernel is not None
 
     def _program(self, full: bool, record=()):
         """One point of communicate(t, full), the observer's copy plan ``record`` ((source array,
