@@ -14,16 +14,17 @@
  * forwarded to the importer's logger, the others only if the importer enabled logging
  * (loggingOn / fmi2SetDebugLogging). Category filtering of fmi2SetDebugLogging is not applied.
  *
- * Fast path (measured: pythonfmu's wrapper costs about 1.3 us per call, this path about 0.3 us):
- * fmi2GetReal, fmi2SetReal and fmi2DoStep call the Python slave's get_real / set_real / do_step
- * (for consecutive value references _ft_get_span / _ft_set_span, same results without the per-
- * element work; Reals that need no Python code to be read or set, as the slave's _ft_direct masks
- * say, straight from and into its value list) directly, with the bound methods looked up once, instead of through pythonfmu's C++ wrapper
- * (which looks each method up by name, builds lists element by element and scans the log queue
- * through several attribute lookups on every call). Same methods, same arguments, same log
- * handling, so the results are identical. The slave is handed over by ftmanip.fmi.slave at
- * instantiation (_ft_take_pending); the Python C API is resolved at run time from the process
- * (as pythonfmu itself does), so the shim links no libpython. If anything is missing, or
+ * Fast path (docs/notes/fmi-glue.md; about 10 us per closed-loop step, docs/performance.md):
+ * fmi2GetReal, fmi2SetReal and fmi2DoStep go to the Python slave directly instead of through
+ * pythonfmu's C++ wrapper, which looks each method up by name, builds lists element by element
+ * and scans the log queue with several attribute lookups on every call. The shim keeps the
+ * slave's bound get_real / set_real / do_step (and _ft_get_span / _ft_set_span for consecutive
+ * value references, the same without per-element work), forwards the queued log messages itself,
+ * and reads and writes the Reals that need no Python code (the slave's _ft_direct masks) straight
+ * from and into the slave's value list. Same methods, same values, same messages: the results
+ * are identical. The slave is handed over by ftmanip.fmi.slave at instantiation
+ * (_ft_take_pending); the Python C API is resolved at run time from the process, as pythonfmu
+ * itself does, so the shim links no libpython. If anything is missing, or with
  * FTMANIP_FMI_FASTPATH=0, every call goes through pythonfmu as before.
  */
 #define _GNU_SOURCE
@@ -78,8 +79,8 @@ typedef struct {
     PyObject* queue;
     PyObject* get_span;           /* optional: the same for consecutive value references */
     PyObject* set_span;
-    PyObject* values;             /* optional: the slave's value list (never rebound) and ...      */
-    PyObject* direct;             /* ... a bytes mask of the value references read straight from it */
+    PyObject* values;             /* optional: the slave's value list (never rebound) and ... */
+    PyObject* direct;             /* ... bytes: which value references to read, then to write, in it */
     const char* direct_mask;
     size_t direct_len;
     PyObject* slave;              /* optional: for stores straight into values (Real inputs) */
