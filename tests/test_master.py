@@ -173,12 +173,16 @@ def test_c_kernel_equals_the_python_loop(algorithm, built, monkeypatch):
     for use_c in (True, False):
         if not use_c:
             monkeypatch.setattr(kernel, "load", lambda: None)
-        a = simulate(CORRECTED_SSP, stop_time=0.3, algorithm=algorithm, output_interval=3.7e-3)
+        # rows 37 steps apart, and 1700 apart (more than the 1000 points of a chunk)
+        a = [simulate(CORRECTED_SSP, stop_time=0.34, algorithm=algorithm, output_interval=dt)
+             for dt in (3.7e-3, 0.17)]
         with pytest.raises(RunStopped) as exc:
             simulate(PAPER_SSP, stop_time=1.0, algorithm=algorithm)
         runs.append((a, str(exc.value), exc.value.result))
     (a, msg_a, res_a), (b, msg_b, res_b) = runs
-    assert a.dtype.names == b.dtype.names and all(np.array_equal(a[n], b[n]) for n in a.dtype.names)
+    assert [len(r) for r in a] == [len(r) for r in b] == [92, 3]
+    for ra, rb in zip(a, b):
+        assert ra.dtype.names == rb.dtype.names and all(np.array_equal(ra[n], rb[n]) for n in ra.dtype.names)
     assert msg_a == msg_b and re.search(r"controller: fmi2GetReal at t = 0\.(8|799)", msg_a)
     assert all(np.array_equal(res_a[n], res_b[n]) for n in res_a.dtype.names)
 
