@@ -201,14 +201,15 @@ def check_range(name: str, value: float, lo: float = -math.inf, hi: float = math
 
 
 # Hand-over to the status shim's fast path (ftmanip.fmi.build): the slave that pythonfmu creates
-# inside fmi2Instantiate / fmi2Reset is taken by the shim right after, in the same thread.
-_PENDING = threading.local()
+# inside fmi2Instantiate / fmi2Reset is taken by the shim right after, in the same thread.  Keyed
+# by the OS thread, not threading.local: in a non-Python host each call into Python gets a fresh
+# Python thread state, and a threading.local lives in the thread state.
+_PENDING: Dict[int, Any] = {}
 
 
 def _ft_take_pending():
     """The FtSlave created last in this thread (once), or None."""
-    ref = getattr(_PENDING, "slave", None)
-    _PENDING.slave = None
+    ref = _PENDING.pop(threading.get_ident(), None)
     return ref() if ref is not None else None
 
 
@@ -420,7 +421,7 @@ class FtSlave(Fmi2Slave):
             pv = cls_(r.name, start=r.start, getter=(lambda i=i: values[i]),
                       setter=(lambda x, i=i: values.__setitem__(i, x)), **kw)
             self.register_variable(pv, nested=False)
-        _PENDING.slave = weakref.ref(self)  # weak: with the fast path off nobody takes it
+        _PENDING[threading.get_ident()] = weakref.ref(self)  # weak: with the fast path off nobody takes it
 
     # ----------------------------------------------------------------------- subclass hooks
     def setup(self) -> None:

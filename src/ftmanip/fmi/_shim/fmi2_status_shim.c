@@ -186,6 +186,8 @@ static struct {
     void (*ErrClear)(void);
     PyObject* None;
     PyObject* True;
+    void* (*GILState_GetThisThreadState)(void);
+    void* (*EvalSaveThread)(void);
     int (*ListSetItem)(PyObject*, ptrdiff_t, PyObject*);
     int (*ObjectSetAttr)(PyObject*, PyObject*, PyObject*);
     PyObject* (*UnicodeFromString)(const char*);
@@ -225,6 +227,8 @@ static int py_available(void)
     PYSYM(ErrFetch, "PyErr_Fetch");
     PYSYM(ErrClear, "PyErr_Clear");
     PYSYM(None, "_Py_NoneStruct");
+    PYSYM(GILState_GetThisThreadState, "PyGILState_GetThisThreadState");
+    PYSYM(EvalSaveThread, "PyEval_SaveThread");
     PYSYM(True, "_Py_TrueStruct");
     PYSYM(ListSetItem, "PyList_SetItem");
     PYSYM(ObjectSetAttr, "PyObject_SetAttr");
@@ -232,6 +236,23 @@ static int py_available(void)
 #undef PYSYM
     py_state = 1;
     return 1;
+}
+
+/* The GIL for a fast-path call.  A host thread that Python does not know (a non-Python host)
+   gets a Python thread state once and keeps it: otherwise every PyGILState_Ensure / Release pair
+   creates and deletes one, with its frame stack mapped and unmapped (measured with perf: a C host
+   spent most of its time in page faults and munmap). */
+static int fast_gil(void)
+{
+    static __thread int kept = 0;
+    if (!kept) {
+        kept = 1;
+        if (!py.GILState_GetThisThreadState()) {
+            py.GILState_Ensure();   /* the thread state that stays (never released) ... */
+            py.EvalSaveThread();    /* ... without holding the GIL */
+        }
+    }
+    return py.GILState_Ensure();
 }
 
 static void fast_drop(Shim* s)
@@ -374,7 +395,7 @@ static int direct_get(Shim* s, const fmi2ValueReference vr[], size_t n, fmi2Real
 
 static fmi2Status fast_get_real(Shim* s, const fmi2ValueReference vr[], size_t n, fmi2Real v[])
 {
-    int g = py.GILState_Ensure();
+    int g = fast_gil();
     s->worst = fmi2OK;
     fmi2Status st = fmi2OK;
     if (direct_get(s, vr, n, v)) {
@@ -432,7 +453,7 @@ static int direct_set(Shim* s, const fmi2ValueReference vr[], size_t n, const fm
 
 static fmi2Status fast_set_real(Shim* s, const fmi2ValueReference vr[], size_t n, const fmi2Real v[])
 {
-    int g = py.GILState_Ensure();
+    int g = fast_gil();
     s->worst = fmi2OK;
     fmi2Status st = fmi2OK;
     if (direct_set(s, vr, n, v)) {
@@ -464,7 +485,7 @@ static fmi2Status fast_set_real(Shim* s, const fmi2ValueReference vr[], size_t n
 
 static fmi2Status fast_do_step(Shim* s, fmi2Real t, fmi2Real h)
 {
-    int g = py.GILState_Ensure();
+    int g = fast_gil();
     s->worst = fmi2OK;
     fmi2Status st = fmi2OK;
     PyObject *pt = py.FloatFromDouble(t), *ph = py.FloatFromDouble(h);
