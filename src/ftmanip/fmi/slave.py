@@ -373,7 +373,7 @@ class FtSlave(Fmi2Slave):
     # attribute access a dict lookup (callgrind: 2 % of a closed-loop step)
     __slots__ = ("VR", "values", "_spec", "_phase", "_time", "_dirty", "_tuned", "_unchecked",
                  "_set_up", "_has_ft", "_refreshed", "_lazy", "_lazy_dirty", "_out_get",
-                 "_refresh_get", "_lazy_get", "_real", "_set_real_ok", "_n_vars", "_spans",
+                 "_refresh_get", "_lazy_get", "_real", "_set_real_ok", "_spans",
                  "_ft_direct")
 
     # ------------------------------------------------------------------ class-level machinery
@@ -406,7 +406,6 @@ class FtSlave(Fmi2Slave):
         self._lazy_get = spec.getter(spec.lazy_checked)
         self._real = spec.by_type["Real"]
         self._set_real_ok = spec.settable["Real"]
-        self._n_vars = len(spec.rows)
         self._spans = spec.spans
         self._ft_direct = spec.direct
         values = self.values
