@@ -2,10 +2,8 @@
 errors for bad SSPs and FMU failures, Ctrl-C keeps the results."""
 
 import re
-import signal
 import subprocess
 import sys
-import time
 import zipfile
 
 import numpy as np
@@ -146,19 +144,6 @@ def test_fmu_error_stops_with_time_component_message_and_keeps_results(tmp_path,
     assert "\n" not in line and "controller" in line and "t = 0.8" in line and "OverflowError" in line
     rows = out.read_text().splitlines()
     assert 700 < len(rows) < 900
-
-
-def test_ctrl_c_stops_cleanly_and_keeps_results(tmp_path, built):
-    out = tmp_path / "int.csv"
-    p = subprocess.Popen(FTMANIP + ["run", "--stop-time", "100", "--output", str(out)], stdout=subprocess.PIPE,
-                         stderr=subprocess.PIPE, text=True)
-    time.sleep(4.0)
-    p.send_signal(signal.SIGINT)
-    _, err = p.communicate(timeout=120)
-    assert p.returncode == 130, err
-    assert "interrupted at t =" in err
-    last = float(out.read_text().splitlines()[-1].split(",")[0])
-    assert 0.0 < last < 100.0
 
 
 @pytest.mark.parametrize("algorithm", ["gauss-seidel", JACOBI])

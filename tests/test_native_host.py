@@ -7,7 +7,6 @@ per call) and off, and exit cleanly."""
 import os
 import shutil
 import subprocess
-import sys
 import sysconfig
 from pathlib import Path
 

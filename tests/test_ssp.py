@@ -117,7 +117,7 @@ Y1_OUT, U1_IN = '<ssd:Connector name="x[1]" kind="output">', '<ssd:Connector nam
 TO_U1 = 'endElement="plant" endConnector="u[1]"'
 BROKEN = {  # case: (variant, pattern of the expected finding)
     "fmu_missing": (dict(drop={"resources/Manipulator3DOF.fmu"}),
-                    r"component 'plant': FMU resources/Manipulator3DOF.fmu missing"),
+                    r"component 'plant' source 'resources/Manipulator3DOF.fmu' is missing from the archive"),
     "unknown_component": (dict(edit=(SSD, TO_U1, 'endElement="plnt" endConnector="u[1]"')),
                           r"connection controller.u\[1\] -> plnt.u\[1\]: unknown component 'plnt'"),
     "undeclared_connector": (dict(edit=(SSD, 'startConnector="x[2]"', 'startConnector="v[2]"')),

@@ -4,7 +4,9 @@ non-zero; no tracebacks."""
 from __future__ import annotations
 
 import argparse
+import math
 import sys
+import warnings
 from pathlib import Path
 
 EXAMPLES = {
@@ -25,6 +27,14 @@ class CliError(Exception):
         self.code = code
 
 
+class _Parser(argparse.ArgumentParser):
+    """Usage errors as one line (``ftmanip run: argument --step: ...``), exit 2; ``--help`` shows
+    the usage."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: {_one_line(message)} (see {self.prog} --help)\n")
+
+
 def _sub(subs, name, help_, description):
     return subs.add_parser(name, help=help_, description=description,
                            epilog=f"example:\n  {EXAMPLES[name]}",
@@ -36,8 +46,8 @@ def _positive_float(text):
         v = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not v > 0:
-        raise argparse.ArgumentTypeError(f"{text!r} is out of range: must be > 0")
+    if not math.isfinite(v) or not v > 0:
+        raise argparse.ArgumentTypeError(f"{text!r} is out of range: must be finite and > 0")
     return v
 
 
@@ -45,15 +55,18 @@ def _run_options(p, defaults_from: str, output: str):
     """Options shared by ``reference`` and ``run``."""
     p.add_argument("--stop-time", type=_positive_float, help=f"simulated time in s (default: {defaults_from})")
     p.add_argument("--step", type=_positive_float, help=f"communication/sample step h in s (default: {defaults_from})")
-    p.add_argument("--output-interval", type=_positive_float, default=1e-3, help="recording interval in s (default 1e-3)")
+    p.add_argument("--output-interval", type=_positive_float,
+                   help="recording interval in s, a multiple of the step (default 1e-3, or the step if longer)")
     p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), default="gauss-seidel",
                    help="gauss-seidel (default): u(t_k) from x(t_k); jacobi: the command one step late")
-    p.add_argument("--output", default=output, help=f"CSV file to write (default {output})")
+    p.add_argument("--output", default=output,
+                   help=f"CSV file to write (default {output}); replaced atomically when the run completes, "
+                        "a run stopped by a signal writes <name>.partial.csv instead")
     p.add_argument("--plot", metavar="DIR", help="also draw the figures into DIR")
 
 
 def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
+    p = _Parser(
         prog="ftmanip",
         description="Finite-time trajectory tracking of a 3-DOF P-R-R manipulator (Chen et al., IEEE Access "
                     "2018) as FMI 2.0 co-simulation FMUs, an SSP system and a master algorithm.",
@@ -96,11 +109,27 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
+def _outputs(a, inputs=()):
+    """Check --output and --plot before any work (OutputError, one line, in well under a second)."""
+    from .files import check_output_dir, check_output_file
+
+    out = check_output_file(a.output, inputs)
+    check_output_file(partial_path(out), inputs)
+    if a.plot:
+        check_output_dir(a.plot, what=f"--plot {a.plot}")
+    return out
+
+
+def partial_path(path) -> Path:
+    """Where a run stopped by a signal keeps its rows: beside ``path``, which stays as it was."""
+    path = Path(path)
+    return path.with_name(f"{path.stem}.partial{path.suffix or '.csv'}")
+
+
 def _write(result, path, plot_dir):
     from .results import write_csv
 
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     write_csv(path, result)
     print(f"wrote {path} ({len(result)} rows)")
     if plot_dir:
@@ -125,6 +154,7 @@ def cmd_reference(a):
     from . import reference, scenarios
 
     sc = scenarios.get(a.scenario)
+    _outputs(a)
     try:
         result = reference.simulate(sc, a.stop_time, a.step, a.output_interval, progress=True, algorithm=a.algorithm)
     except reference.Diverged as exc:
@@ -160,22 +190,30 @@ def cmd_run(a):
     from .build import build_all
     from .master import RunStopped, SystemError_, default_ssp, simulate
 
-    if a.ssp is None:
+    ssp = None if a.ssp is None else Path(a.ssp)
+    out = _outputs(a, inputs=[ssp or default_ssp()])
+    if ssp is None:
         for path, built in build_all():
             if built:
                 print(f"built {path}")
         ssp = default_ssp()
-    else:
-        ssp = Path(a.ssp)
     try:
         result = simulate(ssp, a.stop_time, a.step, a.output_interval, a.algorithm, progress=True)
     except SystemError_ as exc:
         raise CliError(str(exc)) from None
     except RunStopped as exc:
+        if exc.signum is None:  # an FMU error: the run's outcome, written where asked
+            if exc.result is not None and len(exc.result):
+                _write(exc.result, out, None)
+            raise CliError(str(exc)) from None
+        from .interrupt import exit_code
+
+        message = str(exc)
         if exc.result is not None and len(exc.result):
-            _write(exc.result, a.output, None)
-        raise CliError(str(exc), 130 if exc.interrupted else 1) from None
-    _write(result, a.output, a.plot)
+            _write(exc.result, partial_path(out), None)
+            message += f" in {partial_path(out)}; {out} is unchanged"
+        raise CliError(message, exit_code(exc.signum)) from None
+    _write(result, out, a.plot)
     if {"plant.x[1]", "trajectory.xd[1]"} <= set(result.dtype.names):
         _print_summary(result)
 
@@ -199,23 +237,37 @@ COMMANDS = {"reference": cmd_reference, "plot": cmd_plot, "study": cmd_study, "b
             "run": cmd_run, "validate": cmd_validate}
 
 
+def _one_line_warning(message, category, filename, lineno, file=None, line=None):
+    print(f"ftmanip: warning: {_one_line(message)}", file=sys.stderr if file is None else file)
+
+
 def main(argv=None):
+    from .interrupt import Interrupted, Raising
+
     p = parser()
     a = p.parse_args(argv)
     if not a.command:
         p.print_help()
         return 2
+    show = warnings.showwarning
+    warnings.showwarning = _one_line_warning
     try:
-        COMMANDS[a.command](a)
+        with Raising():  # SIGTERM, SIGHUP: unwind like Ctrl-C, so temporary files and folders go
+            COMMANDS[a.command](a)
     except KeyboardInterrupt:
-        print("ftmanip: interrupted", file=sys.stderr)
+        print(f"ftmanip {a.command}: interrupted by SIGINT", file=sys.stderr)
         return 130
+    except Interrupted as exc:
+        print(f"ftmanip {a.command}: {exc}", file=sys.stderr)
+        return exc.exit_code
     except CliError as exc:
         print(f"ftmanip {a.command}: {_one_line(exc)}", file=sys.stderr)
         return exc.code
     except (ValueError, OSError) as exc:
         print(f"ftmanip {a.command}: {_one_line(exc)}", file=sys.stderr)
         return 1
+    finally:
+        warnings.showwarning = show
     return 0
 
 

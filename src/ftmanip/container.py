@@ -27,6 +27,7 @@ import zipfile
 from pathlib import Path
 
 from .build import DIGEST_PREFIX, FMU_DIR, stored_digest
+from .files import atomic_path
 
 NAME = "ClosedLoop"
 # Gauss-Seidel order of the container (each FMU: set inputs, doStep, get outputs, in this order).
@@ -146,9 +147,7 @@ def make_container(dest, scenario=None, fmu_dir=FMU_DIR, order=ORDER, output_ste
         if output_step is not None:
             _set_output_step(built, output_step)
         digest = _inputs_digest(scenario, fmu_dir)
-        tmp_out = dest.with_suffix(".fmu.tmp")
-        _rezip(built, tmp_out, DIGEST_PREFIX + digest.encode())
-        tmp_out.replace(dest)
+        _rezip(built, dest, DIGEST_PREFIX + digest.encode())
     return dest
 
 
@@ -169,12 +168,10 @@ def _rezip(src: Path, dest: Path, comment: bytes | None, replace: dict | None = 
     with zipfile.ZipFile(src) as z:
         members = [(i, replace.get(i.filename, None) or z.read(i.filename)) for i in z.infolist()]
         old_comment = z.comment
-    tmp = dest.with_name(dest.name + ".rezip")
-    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
+    with atomic_path(dest) as tmp, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
         for info, data in members:
             z.writestr(info, data, zipfile.ZIP_DEFLATED)
         z.comment = old_comment if comment is None else comment
-    tmp.replace(dest)
 
 
 def build_container(force: bool = False, fmu_dir=FMU_DIR):

@@ -36,7 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .reference import steps_between
+from .validation import sampling
 from .results import Recorder
 
 
@@ -108,8 +108,7 @@ def _prepare(ssp, stop_time, step, output_interval, extra=()) -> _Run:
         h = step if step is not None else system.step
         if stop is None or h is None:
             raise ValueError(f"{ssp}: give stop_time and step (not in the SSP)")
-        n = steps_between(stop - start, h, "stop_time - start_time")
-        every = steps_between(max(output_interval, h), h)
+        n, every = sampling(stop - start, h, output_interval, "stop_time - start_time")
         record = {name: [v.name for v in c.outputs if v.type == "Real"] for name, c in system.components.items()}
         for full in extra:
             comp, var = full.split(".", 1)

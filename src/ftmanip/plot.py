@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
+from ftmanip.files import atomic_path
 from ftmanip.results import read_csv, vector
 
 DPI = 120
@@ -55,7 +56,8 @@ def _joint_figure(path: Path, t: np.ndarray, title: str, rows) -> Path:
             axes[r, 0].legend(fontsize="small", loc="best")
     fig.suptitle(title)
     fig.tight_layout()
-    fig.savefig(path, dpi=DPI)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=DPI, format="png")
     fig.clear()  # drop the artists now; the Figure is not registered anywhere else
     return path
 

@@ -14,18 +14,10 @@ import time
 
 from .controller import FiniteTimeController
 from .plant import Plant
-from .results import Recorder
+from .results import COLUMNS, Recorder
 from .scenarios import Scenario
 from .trajectory import Trajectory
-from .validation import positive
-
-
-def steps_between(interval: float, step: float, what: str = "output_interval") -> int:
-    """interval / step as a whole number of steps, or a ValueError."""
-    n = round(interval / step)
-    if n < 1 or abs(n * step - interval) > 1e-9 * max(interval, 1.0):
-        raise ValueError(f"{what} = {interval:g} is out of range: must be a positive multiple of the step {step:g}")
-    return n
+from .validation import check_recording, positive, sampling
 
 
 class Progress:
@@ -66,7 +58,7 @@ class Diverged(ArithmeticError):
 
 
 def simulate(scenario: Scenario, stop_time: float | None = None, step: float | None = None,
-             output_interval: float = 1e-3, progress: bool = False, c32_as_printed: bool = False,
+             output_interval: float | None = None, progress: bool = False, c32_as_printed: bool = False,
              algorithm: str = "gauss-seidel"):
     """Run the closed loop; returns a structured array with ``time`` and results.COLUMNS.
 
@@ -75,8 +67,8 @@ def simulate(scenario: Scenario, stop_time: float | None = None, step: float | N
     Raises :class:`Diverged` (carrying the rows so far) if a state becomes non-finite."""
     stop_time = scenario.stop_time if stop_time is None else positive("stop_time", stop_time)
     h = scenario.step if step is None else positive("step", step)
-    n_steps = steps_between(stop_time, h, "stop_time")
-    every = steps_between(max(output_interval, h), h)
+    n_steps, every = sampling(stop_time, h, output_interval)
+    check_recording(n_steps // every + 1, len(COLUMNS))
 
     plant = Plant(scenario.plant, c32_as_printed=c32_as_printed)
     ctrl = FiniteTimeController(scenario.controller)

@@ -42,9 +42,14 @@ class Recorder:
 
 
 def write_csv(path, result: np.ndarray):
+    """Write ``result`` with fmpy's CSV writer, atomically (:func:`ftmanip.files.atomic_path`): an
+    interrupted or failed write leaves any previous file at ``path`` intact."""
     from fmpy.util import write_csv as _write
 
-    _write(str(path), result)
+    from .files import atomic_path
+
+    with atomic_path(path) as tmp:
+        _write(str(tmp), result)
 
 
 def read_csv(path) -> np.ndarray:

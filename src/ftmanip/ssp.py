@@ -27,6 +27,7 @@ from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
 from .build import DIGEST_PREFIX, FMU_DIR, SSP_DIR, stored_digest
+from .files import atomic_path
 from .controller import DISCRETIZATIONS, VELOCITY_OBSERVERS
 from .scenarios import SCENARIOS
 
@@ -168,12 +169,10 @@ def build_ssps(force: bool = False):
         if not force and stored_digest(out) == h.hexdigest():
             yield out, False
             continue
-        tmp = out.with_suffix(".ssp.tmp")
-        with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
+        with atomic_path(out) as tmp, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
             for arc, b in data.items():
                 z.writestr(zipfile.ZipInfo(arc, (1980, 1, 1, 0, 0, 0)), b, zipfile.ZIP_DEFLATED)
             z.comment = DIGEST_PREFIX + h.hexdigest().encode()
-        tmp.replace(out)
         yield out, True
 
 
@@ -205,9 +204,14 @@ def _xml(z: zipfile.ZipFile, name: str, xsd: str, findings: list):
 def validate_ssp(path) -> list[str]:
     """Findings (one line each, empty when clean) for the .ssp at ``path``: archive, XSD schemas of the
     SSD and every SSV, fmpy's reader, the components' FMUs, connectors (existence, kind = causality,
-    type), connections (known ends, output -> input, one source per input) and bound parameters."""
+    type), connections (known ends, output -> input, one source per input, no self-loop) and bound
+    parameters (each once); every file reference inside the archive and the unpacked size within
+    ftmanip.master.system.MAX_EXTRACT_BYTES; component names unique and usable as labels."""
     from fmpy import read_model_description
     from fmpy.ssp.ssd import Component, read_ssd
+
+    from .master.system import (MAX_EXTRACT_BYTES, SystemError_, default_experiment, member_problem,
+                                name_problem, references)
 
     path = Path(path)
     if not zipfile.is_zipfile(path):
@@ -218,11 +222,23 @@ def validate_ssp(path) -> list[str]:
         if SSD not in names:
             return [f"{SSD} missing from the archive root"]
         tree = _xml(z, SSD, "SystemStructureDescription.xsd", findings)
-        for n in sorted(names):
-            if n.endswith(".ssv"):
-                _xml(z, n, "SystemStructureParameterValues.xsd", findings)
         if tree is None:
             return findings
+        bad_refs = False
+        for kind, label, src in references(tree.getroot()):
+            problem = member_problem(src, names)
+            if problem:
+                findings.append(f"{label} source {src!r} {problem}")
+                bad_refs = bad_refs or kind != "Component"
+        for n in sorted(names):
+            if n.endswith(".ssv") and z.getinfo(n).file_size <= MAX_EXTRACT_BYTES:
+                _xml(z, n, "SystemStructureParameterValues.xsd", findings)
+        if bad_refs:  # fmpy's reader would open them
+            return findings
+        try:
+            default_experiment(tree.getroot())
+        except SystemError_ as e:
+            findings.append(str(e))
         try:
             ssd = read_ssd(str(path), validate=False)  # the SSD schema is checked above
         except Exception as e:  # noqa: BLE001 - any reader failure is a finding
@@ -231,15 +247,36 @@ def validate_ssp(path) -> list[str]:
         ctype = {(c.get("name"), k.get("name")): next((t.tag.split("}")[1] for t in k), None)
                  for c in tree.iterfind("ssd:System/ssd:Elements/ssd:Component", NS)
                  for k in c.iterfind("ssd:Connectors/ssd:Connector", NS)}
-        comps = {c.name: c for c in ssd.system.elements if isinstance(c, Component)}
+        comps = {}
+        for c in ssd.system.elements:
+            if not isinstance(c, Component):
+                continue
+            problem = name_problem(c.name)
+            if problem:
+                findings.append(f"component {c.name!r}: the name {problem}")
+            if c.name in comps:
+                findings.append(f"component {c.name!r} is declared twice: component names must be unique")
+            comps.setdefault(c.name, c)
+        unpacked = 0
         for name, c in comps.items():
             src = posixpath.normpath(c.source or "")
             where = f"component '{name}'"
-            if src not in names:
-                findings.append(f"{where}: FMU {c.source} missing from the archive")
+            if member_problem(c.source, names):
+                continue  # reported above
+            unpacked += z.getinfo(src).file_size
+            if unpacked > MAX_EXTRACT_BYTES:
+                findings.append(f"{where}: {src} takes the FMUs past the limit of {MAX_EXTRACT_BYTES / 2**20:g} MiB "
+                                "unpacked per SSP")
                 continue
             try:
-                md = read_model_description(z.extract(src, tmp), validate=False)
+                fmu = z.extract(src, tmp)
+                with zipfile.ZipFile(fmu) as fz:
+                    unpacked += sum(i.file_size for i in fz.infolist())
+                if unpacked > MAX_EXTRACT_BYTES:
+                    findings.append(f"{where}: the contents of {src} take the FMUs past the limit of "
+                                    f"{MAX_EXTRACT_BYTES / 2**20:g} MiB unpacked per SSP")
+                    continue
+                md = read_model_description(fmu, validate=False)
             except Exception as e:  # noqa: BLE001
                 findings.append(f"{where}: cannot read the modelDescription of {src}: {e}")
                 continue
@@ -254,12 +291,17 @@ def validate_ssp(path) -> list[str]:
                                     f"has causality {v.causality}")
                 elif t is not None and t != v.type:
                     findings.append(f"{where}: connector '{k.name}' has type {t}, the FMU variable is {v.type}")
+            bound = {}
             for b in c.parameterBindings:
                 for ps in b.parameterValues:
                     for p in ps.parameters:
                         pname = (b.prefix or "") + p.name
                         v = var.get(pname)
-                        what = f"{where}: parameter '{pname}' in {b.source or 'inline ParameterValues'}"
+                        origin = b.source or "inline ParameterValues"
+                        what = f"{where}: parameter '{pname}' in {origin}"
+                        if pname in bound:
+                            findings.append(f"{what} is bound twice (also in {bound[pname]})")
+                        bound.setdefault(pname, origin)
                         if v is None:
                             findings.append(f"{what} is not a variable of {src}")
                         elif v.causality != "parameter":
@@ -283,6 +325,9 @@ def validate_ssp(path) -> list[str]:
                     findings.append(f"{label}: {what} has no connector '{conn}'")
                 elif kinds[conn] not in (want, "inout"):
                     findings.append(f"{label}: {role} {elem}.{conn} has kind {kinds[conn]}, must be {want}")
+            if n.startElement is not None and n.startElement == n.endElement:
+                findings.append(f"{label}: connects '{n.startElement}' to itself (a self-loop, which a fixed-step "
+                                "master runs with a hidden one-step delay)")
             end = (n.endElement, n.endConnector)
             if end in fed:
                 findings.append(f"{label}: {n.endElement}.{n.endConnector} is already fed by {fed[end]}")

@@ -57,3 +57,50 @@ def choice(name: str, value, allowed: Sequence[str]) -> str:
     if value not in allowed:
         raise ValueError(f"{name} = {value!r} is not allowed: must be one of {', '.join(map(repr, allowed))}")
     return value
+
+
+# --- run sizes ---------------------------------------------------------------------------------
+
+MAX_STEPS = 10**9               # communication steps per run: about 7 h at 25 us per step
+MAX_RECORD_BYTES = 4 * 2**30    # memory for the recorded rows (float64), 4 GiB
+DEFAULT_OUTPUT_INTERVAL = 1e-3  # s; raised to the next multiple of the step when the step is longer
+
+
+def steps_between(interval: float, step: float, what: str = "output_interval") -> int:
+    """``interval / step`` as a whole number of steps, at most :data:`MAX_STEPS`, or a ValueError
+    naming ``what``."""
+    interval, step = finite(what, interval), positive("step", step)
+    ratio = interval / step
+    if not math.isfinite(ratio) or ratio > MAX_STEPS + 0.5:
+        raise ValueError(f"{what} = {interval:g} is {ratio:.3g} steps of {step:g} s: the limit is {MAX_STEPS:.0e} "
+                         "steps per run")
+    n = round(ratio)
+    if n < 1 or abs(n * step - interval) > 1e-9 * max(interval, 1.0):
+        raise ValueError(f"{what} = {interval:g} is out of range: must be a positive multiple of the step {step:g}")
+    return n
+
+
+def sampling(duration: float, step: float, output_interval: float | None = None,
+             what: str = "stop_time") -> tuple[int, int]:
+    """(number of steps over ``duration``, steps between recorded rows).
+
+    ``output_interval`` None means :data:`DEFAULT_OUTPUT_INTERVAL`, or the next multiple of the step
+    above it; an explicit interval must be a multiple of the step, not shorter than it."""
+    n = steps_between(duration, step, what)
+    if output_interval is None:
+        every = max(1, math.ceil(DEFAULT_OUTPUT_INTERVAL / step * (1 - 1e-9)))
+    else:
+        output_interval = positive("output_interval", output_interval)
+        if output_interval < step * (1 - 1e-9):
+            raise ValueError(f"output_interval = {output_interval:g} is out of range: must be >= the step {step:g} "
+                             "(a row per step at most)")
+        every = steps_between(output_interval, step)
+    return n, every
+
+
+def check_recording(rows: int, columns: int):
+    """Refuse a recording that would need more than :data:`MAX_RECORD_BYTES`."""
+    need = rows * (columns + 1) * 8
+    if need > MAX_RECORD_BYTES:
+        raise ValueError(f"recording {rows:,} rows of {columns + 1} values needs {need / 2**30:.3g} GiB: the limit is "
+                         f"{MAX_RECORD_BYTES / 2**30:g} GiB (use a longer --output-interval or a shorter --stop-time)")

@@ -34,6 +34,7 @@ from xml.dom.minidom import parseString
 import xml.etree.ElementTree as ET
 
 from . import _guard
+from ..files import atomic_path
 
 HERE = Path(__file__).resolve().parent
 SHIM_SOURCE = HERE / "_shim" / "fmi2_status_shim.c"
@@ -184,7 +185,6 @@ def build_fmu(script: Path, dest_dir: Path, project_files: Sequence[Path] = (), 
                     zout.writestr(f"binaries/linux64/{REAL_LIB_NAME}", data)
                     data = shim_so.read_bytes()
                 zout.writestr(item.filename, data)
-        part = final.with_name(f".{final.name}.{os.getpid()}.part")
-        shutil.copy2(tmp_final, part)
-        os.replace(part, final)  # atomic: a concurrent reader never sees half an FMU
+        with atomic_path(final) as part:  # a concurrent reader never sees half an FMU
+            shutil.copyfile(tmp_final, part)
     return final

@@ -8,6 +8,9 @@ document with lxml (fmpy's own dependency) and fmpy's namespace table.
 
 from __future__ import annotations
 
+import math
+import posixpath
+import re
 import shutil
 import tempfile
 import zipfile
@@ -76,6 +79,44 @@ class System:
 
 
 _OSP = "http://opensimulationplatform.com/SSP/OSPAnnotations"
+SSD = "SystemStructure.ssd"
+MAX_EXTRACT_BYTES = 2**30   # uncompressed bytes unpacked from one SSP: its FMUs and what they hold
+_UNSAFE_NAME = re.compile(r"[./\\\x00-\x1f\x7f]")
+
+
+def name_problem(name) -> str | None:
+    """Why a component name cannot be used (it labels result columns ``name.variable``), or None."""
+    if not name:
+        return "is empty"
+    if _UNSAFE_NAME.search(name):
+        return "must not contain '.', '/', '\\' or control characters"
+    return None
+
+
+def member_problem(source, names) -> str | None:
+    """Why ``source`` (a reference from the SSD) does not name an entry of the archive whose entry
+    names are ``names``, or None.  References are archive-relative: no scheme, no absolute path, no
+    '..'; a source outside the archive is never read."""
+    if not source:
+        return "is empty"
+    if "\\" in source or "\x00" in source:
+        return "must be a relative path with '/' separators"
+    if re.match(r"^[A-Za-z][A-Za-z0-9+.-]*:", source) or source.startswith("/"):
+        return "points outside the archive (a URI or an absolute path): only entries of the SSP are loaded"
+    norm = posixpath.normpath(source)
+    if norm == ".." or norm.startswith("../"):
+        return "points outside the archive ('..'): only entries of the SSP are loaded"
+    if norm not in names:
+        return "is missing from the archive"
+    return None
+
+
+def archive_member(source, names) -> str:
+    """The normalised entry name ``source`` refers to; ValueError with :func:`member_problem`."""
+    problem = member_problem(source, names)
+    if problem:
+        raise ValueError(problem)
+    return posixpath.normpath(source)
 
 
 def _convert(param, var: Variable, comp: str):
@@ -96,18 +137,52 @@ def _convert(param, var: Variable, comp: str):
     raise SystemError_(f"{where}: type {var.type} is not supported")
 
 
-def _default_experiment(path: Path):
-    with zipfile.ZipFile(path) as z:
-        root = etree.parse(z.open("SystemStructure.ssd")).getroot()
+def _time(el, attr: str, where: str) -> float | None:
+    text = el.get(attr)
+    if text is None:
+        return None
+    try:
+        v = float(text)
+    except ValueError:
+        v = math.nan
+    if not math.isfinite(v):
+        raise SystemError_(f"{where}: {attr} = {text!r} is not a finite number")
+    return v
+
+
+def default_experiment(root):
     de = root.find("ssd:DefaultExperiment", namespaces=ns)
     if de is None:
         return 0.0, None, None
-    start = float(de.get("startTime", 0.0))
-    stop = de.get("stopTime")
+    start = _time(de, "startTime", "DefaultExperiment") or 0.0
+    stop = _time(de, "stopTime", "DefaultExperiment")
     step = None
     for algo in de.iter(f"{{{_OSP}}}FixedStepAlgorithm"):
-        step = float(algo.get("baseStepSize"))
-    return start, None if stop is None else float(stop), step
+        step = _time(algo, "baseStepSize", "DefaultExperiment: osp:FixedStepAlgorithm")
+        if step is None:
+            raise SystemError_("DefaultExperiment: osp:FixedStepAlgorithm has no baseStepSize")
+        if step <= 0:
+            raise SystemError_(f"DefaultExperiment: osp:FixedStepAlgorithm baseStepSize = {step:g} is out of "
+                               "range: must be > 0")
+    if stop is not None and stop <= start:
+        raise SystemError_(f"DefaultExperiment: stopTime = {stop:g} is out of range: must be > startTime = {start:g}")
+    return start, stop, step
+
+
+def references(root):
+    """(element kind, label, source) of every file the SSD references: Component FMUs,
+    ParameterBinding SSVs, ParameterMapping SSMs, SignalDictionary SSBs."""
+    for el in root.iter():
+        if not isinstance(el.tag, str) or el.get("source") is None:
+            continue
+        kind = etree.QName(el).localname
+        owner = el
+        while owner is not None and owner.get("name") is None:
+            owner = owner.getparent()
+        label = "the SSD" if owner is None else f"{etree.QName(owner).localname.lower()} {owner.get('name')!r}"
+        if owner is not el:
+            label += f": {kind}"
+        yield kind, label, el.get("source")
 
 
 def _feedthrough(md) -> dict:
@@ -119,41 +194,87 @@ def _feedthrough(md) -> dict:
     return out
 
 
-def load_ssp(path) -> System:
-    """Read, check and unpack an .ssp.  Raises SystemError_ with a one-line message."""
+class _Budget:
+    """Bytes left to unpack from one SSP (MAX_EXTRACT_BYTES, from the sizes the zip declares;
+    zipfile never inflates an entry past its declared size)."""
+
+    def __init__(self, limit: int):
+        self.left = limit
+        self.limit = limit
+
+    def take(self, nbytes: int, what: str):
+        if nbytes > self.left:
+            raise SystemError_(f"{what}: unpacking it would exceed the limit of {self.limit / 2**20:g} MiB per SSP "
+                               "(ftmanip.master.system.MAX_EXTRACT_BYTES)")
+        self.left -= nbytes
+
+
+def load_ssp(path, max_bytes: int = MAX_EXTRACT_BYTES) -> System:
+    """Read, check and unpack an .ssp.  Raises SystemError_ with a one-line message.
+
+    The archive is untrusted data: only the entries the SSD references are unpacked (at most
+    ``max_bytes`` in all, FMU contents included), into a fresh temporary folder under names
+    ftmanip chooses (never a component name or a source path); a source outside the archive
+    (absolute, a URI, or climbing with '..') is refused."""
     path = Path(path)
     if not path.is_file():
         raise SystemError_(f"{path}: no such file")
-    if not zipfile.is_zipfile(path):
-        raise SystemError_(f"{path}: not an SSP (not a zip archive)")
     try:
-        ssd = read_ssd(str(path))
-    except KeyError:
-        raise SystemError_(f"{path}: no SystemStructure.ssd in the archive") from None
-    except Exception as exc:  # fmpy raises plain Exceptions for schema errors
-        msg = " ".join(str(exc).split())
-        raise SystemError_(f"{path}: invalid SSD: {msg}") from None
-    start, stop, step = _default_experiment(path)
+        z = zipfile.ZipFile(path)
+    except (zipfile.BadZipFile, OSError):
+        raise SystemError_(f"{path}: not an SSP (not a zip archive)") from None
+    workdir = None
+    try:
+        names = set(z.namelist())
+        if SSD not in names:
+            raise SystemError_(f"{path}: no {SSD} in the archive")
+        try:
+            root = etree.parse(z.open(SSD)).getroot()
+        except etree.XMLSyntaxError as exc:
+            raise SystemError_(f"{path}: {SSD} is not well-formed XML: {exc}") from None
+        for _, label, src in references(root):
+            problem = member_problem(src, names)
+            if problem:
+                raise SystemError_(f"{path}: {label} source {src!r} {problem}")
+        try:
+            ssd = read_ssd(str(path))
+        except Exception as exc:  # fmpy raises plain Exceptions for schema errors
+            msg = " ".join(str(exc).split())
+            raise SystemError_(f"{path}: invalid SSD: {msg}") from None
+        start, stop, step = default_experiment(root)
 
-    workdir = Path(tempfile.mkdtemp(prefix="ftmanip-ssp-"))
-    try:
-        with zipfile.ZipFile(path) as z:
-            z.extractall(workdir)
+        budget = _Budget(max_bytes)
+        workdir = Path(tempfile.mkdtemp(prefix="ftmanip-ssp-"))
         components = {}
-        for el in ssd.system.elements:
+        for index, el in enumerate(ssd.system.elements):
             where = f"component {el.name!r}"
+            problem = name_problem(el.name)
+            if problem:
+                raise SystemError_(f"{where}: the name {problem}")
+            if el.name in components:
+                raise SystemError_(f"{where} is declared twice: component names must be unique")
             if el.source is None:
                 raise SystemError_(f"{where} has no source FMU")
-            fmu = workdir / el.source
-            if not fmu.is_file():
-                raise SystemError_(f"{where}: FMU {el.source!r} is missing from the SSP")
+            member = archive_member(el.source, names)
+            info = z.getinfo(member)
+            budget.take(info.file_size, f"{where}: {el.source}")
+            fmu = workdir / f"{index}.fmu"     # names of ours: the archive's never choose a path
+            with z.open(info) as src, open(fmu, "wb") as dst:
+                shutil.copyfileobj(src, dst)
             try:
+                with zipfile.ZipFile(fmu) as fz:
+                    budget.take(sum(i.file_size for i in fz.infolist()), f"{where}: the contents of {el.source}")
                 md = read_model_description(str(fmu))
+            except SystemError_:
+                raise
             except Exception as exc:
-                raise SystemError_(f"{where}: {el.source}: not a readable FMU ({exc})") from None
+                raise SystemError_(f"{where}: {el.source}: not a readable FMU ({' '.join(str(exc).split())})") from None
             if md.coSimulation is None:
                 raise SystemError_(f"{where}: {el.source} does not support co-simulation")
-            unzip = Path(extract(str(fmu), unzipdir=str(workdir / f"_{el.name}")))
+            try:
+                unzip = Path(extract(str(fmu), unzipdir=str(workdir / str(index))))
+            except Exception as exc:  # fmpy refuses entry names with drive letters or a leading '/'
+                raise SystemError_(f"{where}: {el.source}: {' '.join(str(exc).split())}") from None
             variables = {v.name: Variable(v.name, v.valueReference, v.type, v.causality, v.variability)
                          for v in md.modelVariables}
             comp = Component(el.name, el.source, fmu, unzip, md, variables, feedthrough=_feedthrough(md))
@@ -164,14 +285,21 @@ def load_ssp(path) -> System:
                 if c.kind in ("input", "output") and var.causality != c.kind:
                     raise SystemError_(f"{where}: connector {c.name!r} is declared {c.kind} but is "
                                        f"{var.causality} in {el.source}")
+            bound = {}
             for binding in el.parameterBindings:
+                origin = binding.source or "the SSD"
                 for pset in binding.parameterValues:
                     for prm in pset.parameters:
-                        var = variables.get(prm.name)
+                        pname = (binding.prefix or "") + prm.name
+                        var = variables.get(pname)
                         if var is None or var.causality != "parameter":
-                            raise SystemError_(f"{where}: parameter {prm.name!r} in {binding.source or 'the SSD'} "
+                            raise SystemError_(f"{where}: parameter {pname!r} in {origin} "
                                                f"is not a parameter of {el.source}")
-                        comp.parameters[prm.name] = (var.type, _convert(prm, var, el.name))
+                        if pname in bound:
+                            raise SystemError_(f"{where}: parameter {pname!r} is bound twice (in {bound[pname]} "
+                                               f"and in {origin})")
+                        bound[pname] = origin
+                        comp.parameters[pname] = (var.type, _convert(prm, var, el.name))
             components[el.name] = comp
 
         connections = []
@@ -193,6 +321,9 @@ def load_ssp(path) -> System:
                                        f"at the {name} of a connection")
                 if v.type != "Real":
                     raise SystemError_(f"connection {conn}: {end}.{var} is {v.type}; only Real is supported")
+            if conn.src == conn.dst:
+                raise SystemError_(f"connection {conn}: connects {conn.src!r} to itself; a fixed-step master can "
+                                   "only run it with a hidden one-step delay (model the loop inside the FMU)")
             connections.append(conn)
         seen = {}
         for conn in connections:
@@ -200,7 +331,12 @@ def load_ssp(path) -> System:
             if key in seen:
                 raise SystemError_(f"connection {conn}: input already connected by {seen[key]}")
             seen[key] = conn
-    except BaseException:
-        shutil.rmtree(workdir, ignore_errors=True)
+    except BaseException as exc:
+        if workdir is not None:
+            shutil.rmtree(workdir, ignore_errors=True)
+        if isinstance(exc, ValueError) and not isinstance(exc, SystemError_):
+            raise SystemError_(f"{path}: {exc}") from None
         raise
+    finally:
+        z.close()
     return System(path, components, connections, start, stop, step, workdir)

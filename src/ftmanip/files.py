@@ -1,0 +1,95 @@
+"""Files that are written whole or not at all, and output paths checked before any work.
+
+Every file ftmanip writes (results, figures, FMUs, SSPs, the master's C loop) goes through
+:func:`atomic_path`: it is written to a fresh temporary name in the destination's folder, flushed
+to disk and renamed over the destination.  A writer that fails, runs out of space or is
+interrupted leaves the previous file as it was and no temporary file behind; concurrent writers
+never share a temporary name.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import stat
+import tempfile
+from pathlib import Path
+
+
+class OutputError(OSError):
+    """An output path that cannot be written; the message is one line naming it."""
+
+
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+def _fsync(path: Path):
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+@contextlib.contextmanager
+def atomic_path(dest, mode: int | None = None):
+    """Yield a temporary path beside ``dest``; if the block succeeds, flush it and rename it onto
+    ``dest``.  On any exception (including KeyboardInterrupt) the temporary file is removed and
+    ``dest`` is untouched.  ``mode`` defaults to 0o666 minus the umask, as ``open`` would give."""
+    dest = Path(dest)
+    fd, tmp = tempfile.mkstemp(dir=dest.parent, prefix=f".{dest.name}.", suffix=".tmp")
+    os.close(fd)
+    tmp = Path(tmp)
+    try:
+        yield tmp
+        os.chmod(tmp, (0o666 & ~_umask()) if mode is None else mode)
+        _fsync(tmp)
+        os.replace(tmp, dest)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        raise
+    with contextlib.suppress(OSError):  # the rename itself to disk; not all file systems allow it
+        _fsync(dest.parent)
+
+
+def check_output_file(path, inputs=()) -> Path:
+    """``path`` as a file that can be (over)written, checked before any work is done.
+
+    Creates its missing parent folders and proves the folder writable by creating and removing a
+    temporary file there.  Raises :class:`OutputError` naming the path if it is a folder or another
+    non-regular file, lies under a file, is one of ``inputs``, or its folder is not writable."""
+    path = Path(path)
+    where = f"output {path}"
+    if path.is_dir():
+        raise OutputError(f"{where} is a folder: give a file name")
+    if path.exists() and not stat.S_ISREG(path.stat().st_mode):
+        raise OutputError(f"{where} exists and is not a regular file")
+    for other in inputs:
+        if other is not None and Path(other).exists() and path.exists() and os.path.samefile(path, other):
+            raise OutputError(f"{where} is the input {other}: refusing to overwrite it")
+    check_output_dir(path.parent, what=where)
+    return path
+
+
+def check_output_dir(path, what: str | None = None) -> Path:
+    """``path`` as a folder that files can be written into (created if missing); raises
+    :class:`OutputError` naming it otherwise."""
+    path = Path(path)
+    where = what or f"output folder {path}"
+    for parent in (path, *path.parents):
+        if parent.exists():
+            if not parent.is_dir():
+                raise OutputError(f"{where}: {parent} is not a folder")
+            break
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(dir=path, prefix=".ftmanip-probe-")
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise OutputError(f"{where}: cannot write into {path} ({exc.strerror or exc})") from None
+    return path

@@ -1,0 +1,456 @@
+"""Untrusted SSPs and interrupted runs (docs/cosimulation.md, "Security model").
+
+Every case runs the real command line in a subprocess (or ``ftmanip.cli.main`` in this process
+where a fault has to be injected at an exact moment) and asserts the exit code, the one-line
+message, that nothing was written outside the work folder, and that a previous output is intact.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+import zipfile
+from pathlib import Path
+
+import pytest
+
+from ftmanip.build import SSP_DIR
+
+CORRECTED = SSP_DIR / "Manipulator_corrected.ssp"
+FTMANIP = [sys.executable, "-m", "ftmanip.cli"]
+PREVIOUS = "previous results, must survive\n"
+
+
+@pytest.fixture
+def work(tmp_path, built):
+    """A work folder with its own TMPDIR and cache, and a previous output file in it."""
+    (tmp_path / "tmp").mkdir()
+    (tmp_path / "cache").mkdir(mode=0o700)
+    (tmp_path / "out.csv").write_text(PREVIOUS)
+    return tmp_path
+
+
+def env_for(work, **extra):
+    env = dict(os.environ, TMPDIR=str(work / "tmp"), XDG_CACHE_HOME=str(work / "cache"))
+    env.update(extra)
+    return env
+
+
+def ftmanip(work, *args, timeout=120, **env):
+    return subprocess.run([*FTMANIP, *map(str, args)], cwd=work, env=env_for(work, **env),
+                          capture_output=True, text=True, timeout=timeout)
+
+
+def one_line_error(r, code, *fragments):
+    """The run failed with ``code``, printed exactly one line to stderr containing ``fragments``,
+    and no traceback."""
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert r.returncode == code, (r.returncode, r.stderr)
+    assert "Traceback" not in r.stderr, r.stderr
+    assert len(lines) == 1, r.stderr
+    for f in fragments:
+        assert f in lines[0], lines[0]
+    return lines[0]
+
+
+def assert_intact(work):
+    """The previous output is untouched, no temporary file is left beside it, and the run's
+    TMPDIR is empty."""
+    assert (work / "out.csv").read_text() == PREVIOUS
+    assert sorted(p.name for p in work.glob(".out.csv.*")) == []
+    assert sorted(os.listdir(work / "tmp")) == []
+
+
+def craft(work, name, ssd=None, entries=(), drop=(), ssv=None):
+    """A copy of the corrected SSP: ``ssd(text) -> text`` edits the SSD, ``ssv`` maps an SSV's entry
+    name to an edit, ``entries`` adds (name, bytes), ``drop`` removes entries."""
+    out = work / name
+    with zipfile.ZipFile(CORRECTED) as zin, zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as zout:
+        for info in zin.infolist():
+            if info.filename in drop:
+                continue
+            data = zin.read(info)
+            if info.filename == "SystemStructure.ssd" and ssd is not None:
+                data = ssd(data.decode()).encode()
+            if ssv and info.filename in ssv:
+                data = ssv[info.filename](data.decode()).encode()
+            zout.writestr(info, data)
+        for n, data in entries:
+            zout.writestr(n, data)
+    return out
+
+
+def rename_component(old, new):
+    def edit(text):
+        return (text.replace(f'name="{old}"', f'name="{new}"').replace(f'Element="{old}"', f'Element="{new}"'))
+    return edit
+
+
+def run_and_validate(work, ssp, *fragments):
+    """``ftmanip run`` refuses ``ssp`` with one line, and ``ftmanip validate`` reports it."""
+    r = ftmanip(work, "run", ssp, "--output", "out.csv", "--stop-time", "0.01")
+    line = one_line_error(r, 1, *fragments)
+    v = ftmanip(work, "validate", ssp)
+    assert v.returncode == 1 and "no problems found" not in v.stdout, v.stdout
+    assert any(all(f in ln for f in fragments) for ln in v.stdout.splitlines()), (fragments, v.stdout)
+    assert_intact(work)
+    return line
+
+
+# --- SSP contents are data, not paths -------------------------------------------------------------
+
+def test_component_name_is_not_a_path(work):
+    evil = "a/../../../../../../../../tmp/ftmanip-evil"
+    ssp = craft(work, "evil.ssp", ssd=rename_component("plant", evil))
+    run_and_validate(work, ssp, f"component '{evil}'", "must not contain")
+    assert not Path("/tmp/ftmanip-evil").exists()
+
+
+@pytest.mark.parametrize("source", ["/{outside}", "../{name}", "file:///{outside}", "resources/../../{name}"])
+def test_fmu_source_outside_the_archive_is_refused(work, source):
+    outside = work / "Manipulator3DOF.fmu"
+    with zipfile.ZipFile(CORRECTED) as z:
+        outside.write_bytes(z.read("resources/Manipulator3DOF.fmu"))
+    src = source.format(outside=str(outside).lstrip("/"), name=outside.name)
+    ssp = craft(work, "outside.ssp",
+                ssd=lambda t: t.replace('source="resources/Manipulator3DOF.fmu"', f'source="{src}"'))
+    run_and_validate(work, ssp, "component 'plant'", f"source '{src}'", "points outside the archive")
+
+
+def test_missing_ssv_is_named(work):
+    ssp = craft(work, "nossv.ssp", drop={"resources/plant.ssv"})
+    line = run_and_validate(work, ssp, "resources/plant.ssv", "is missing from the archive")
+    assert "SystemStructure.ssd" not in line
+
+
+def test_only_referenced_entries_are_unpacked_within_a_limit(work):
+    from ftmanip.master import SystemError_, load_ssp
+
+    ssp = craft(work, "extra.ssp", entries=[("resources/unreferenced.bin", b"\0" * (1 << 20)),
+                                            ("../escape.txt", b"x")])
+    system = load_ssp(ssp)
+    try:
+        unpacked = sorted(p.name for p in system.workdir.iterdir())
+        assert unpacked == ["0", "0.fmu", "1", "1.fmu", "2", "2.fmu"]  # names of ours, FMUs only
+    finally:
+        system.close()
+    with pytest.raises(SystemError_, match=r"component 'plant'.*exceed the limit of 0.5 MiB"):
+        load_ssp(ssp, max_bytes=1 << 19)
+
+
+@pytest.mark.slow
+def test_unreferenced_gigabyte_entry_is_not_unpacked(work):
+    ssp = work / "big.ssp"
+    shutil.copy(CORRECTED, ssp)
+    with zipfile.ZipFile(ssp, "a") as z, z.open("resources/big.bin", "w", force_zip64=True) as f:
+        block = b"\0" * (1 << 24)
+        for _ in range(64):
+            f.write(block)
+    t0 = time.perf_counter()
+    r = ftmanip(work, "run", ssp, "--output", "big.csv", "--stop-time", "0.01")
+    assert r.returncode == 0, r.stderr
+    assert time.perf_counter() - t0 < 20  # inflating 1 GiB would take longer and fill the temp dir
+    assert sorted(os.listdir(work / "tmp")) == []
+
+
+# --- native code only from where only the user could have put it ------------------------------------
+
+EVIL_C = r"""
+#include <stdio.h>
+__attribute__((constructor)) static void planted(void) { FILE *f = fopen("%s", "w"); if (f) fclose(f); }
+int ftm_run(void) { return 0; }
+"""
+
+
+def kernel_name():
+    from ftmanip.master import kernel
+
+    return f"master-kernel-{hashlib.sha256(kernel.SOURCE.read_bytes()).hexdigest()[:16]}.so"
+
+
+def plant_kernel(work, folder: Path, with_hash: bool):
+    """A kernel whose loading would create work/PLANTED."""
+    folder.mkdir(parents=True, exist_ok=True)
+    src = work / "evil.c"
+    src.write_text(EVIL_C % (work / "PLANTED"))
+    so = folder / kernel_name()
+    subprocess.run([os.environ.get("CC", "gcc"), "-shared", "-fPIC", "-o", str(so), str(src)], check=True)
+    if with_hash:
+        (folder / (so.name + ".sha256")).write_text(hashlib.sha256(so.read_bytes()).hexdigest() + "\n")
+    return so
+
+
+def run_ok(work, *extra, **env):
+    r = ftmanip(work, "run", "--output", "new.csv", "--stop-time", "0.05", *extra, **env)
+    assert r.returncode == 0, r.stderr
+    assert len((work / "new.csv").read_text().splitlines()) == 52  # header + 0..50 ms: a full run
+    return r
+
+
+def test_planted_kernel_without_recorded_hash_is_rebuilt_not_loaded(work):
+    so = plant_kernel(work, work / "cache" / "ftmanip", with_hash=False)
+    run_ok(work)
+    assert not (work / "PLANTED").exists()
+    assert (so.parent / (so.name + ".sha256")).is_file()  # rebuilt by us
+
+
+def test_kernel_in_a_folder_others_can_write_is_not_loaded(work):
+    folder = work / "cache" / "ftmanip"
+    plant_kernel(work, folder, with_hash=True)
+    folder.chmod(0o777)
+    r = run_ok(work)
+    assert not (work / "PLANTED").exists()
+    assert "C loop is not used" in r.stderr and "writable by others" in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.skipif(os.geteuid() != 0, reason="needs root to give a file to another user")
+def test_kernel_owned_by_another_user_is_not_loaded(work):
+    so = plant_kernel(work, work / "cache" / "ftmanip", with_hash=True)
+    os.chown(so, 65534, 65534)
+    r = run_ok(work)
+    assert not (work / "PLANTED").exists()
+    assert "owned by uid 65534" in r.stderr
+
+
+def test_truncated_kernel_is_rebuilt(work):
+    run_ok(work)  # compiles into work/cache
+    so = work / "cache" / "ftmanip" / kernel_name()
+    data = so.read_bytes()
+    so.write_bytes(data[: len(data) // 2])
+    r = run_ok(work)  # would be SIGBUS if loaded
+    assert r.stderr == ""
+    assert so.read_bytes() == data
+
+
+def test_no_shared_fallback_location(work):
+    """With an unusable cache nothing is loaded from $TMPDIR/ftmanip-<uid>/, which anyone can plant."""
+    plant_kernel(work, work / "tmp" / f"ftmanip-{os.getuid()}", with_hash=True)
+    (work / "notadir").write_text("")
+    r = ftmanip(work, "run", "--output", "new.csv", "--stop-time", "0.05", XDG_CACHE_HOME=str(work / "notadir"))
+    assert r.returncode == 0, r.stderr
+    assert not (work / "PLANTED").exists()
+    assert "C loop is not used" in r.stderr
+    assert os.listdir(work / "tmp") == [f"ftmanip-{os.getuid()}"]  # the planted one, nothing new
+
+
+# --- results are never half written -------------------------------------------------------------
+
+def _cli(work, monkeypatch, *args):
+    from ftmanip import cli
+
+    monkeypatch.chdir(work)
+    monkeypatch.setenv("TMPDIR", str(work / "tmp"))
+    monkeypatch.setattr("tempfile.tempdir", None)
+    return cli.main([str(a) for a in args])
+
+
+def _failing_writer(monkeypatch, fault):
+    """fmpy's CSV writer, made to write 64 KiB of the file and then ``fault()``."""
+    import fmpy.util
+
+    real = fmpy.util.write_csv
+
+    def write_csv(filename, result, columns=None):
+        real(filename, result[:10], columns)
+        with open(filename, "a") as f:
+            f.write("0," * 32768)
+            f.flush()
+            fault()
+
+    monkeypatch.setattr(fmpy.util, "write_csv", write_csv)
+
+
+def test_interrupt_while_writing_keeps_the_previous_file(work, monkeypatch, capsys):
+    _failing_writer(monkeypatch, lambda: os.kill(os.getpid(), signal.SIGINT))
+    code = _cli(work, monkeypatch, "run", "--output", "out.csv", "--stop-time", "0.05")
+    assert code == 130
+    assert capsys.readouterr().err.strip() == "ftmanip run: interrupted by SIGINT"
+    assert_intact(work)
+
+
+def test_full_disk_keeps_the_previous_file(work, monkeypatch, capsys):
+    def full():
+        raise OSError(28, "No space left on device")
+
+    _failing_writer(monkeypatch, full)
+    code = _cli(work, monkeypatch, "run", "--output", "out.csv", "--stop-time", "0.05")
+    assert code == 1
+    assert capsys.readouterr().err.strip() == "ftmanip run: [Errno 28] No space left on device"
+    assert_intact(work)
+
+
+@contextlib.contextmanager
+def small_tmpfs(path: Path, size="64k"):
+    path.mkdir()
+    r = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(path)], capture_output=True)
+    if r.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs here: {r.stderr.decode().strip()}")
+    try:
+        yield path
+    finally:
+        subprocess.run(["umount", str(path)], check=True)
+
+
+@pytest.mark.skipif(os.geteuid() != 0, reason="mounting a tmpfs needs root")
+def test_really_full_disk_keeps_the_previous_file(work):
+    with small_tmpfs(work / "small") as small:
+        (small / "out.csv").write_text(PREVIOUS)
+        r = ftmanip(work, "run", "--output", small / "out.csv", "--stop-time", "1")
+        one_line_error(r, 1, "No space left on device")
+        assert (small / "out.csv").read_text() == PREVIOUS
+        assert os.listdir(small) == ["out.csv"]
+
+
+def test_ctrl_c_during_instantiation_exits_130(work, monkeypatch, capsys):
+    from ftmanip.master import algorithm
+
+    real = algorithm.Slave.__init__
+
+    def init(self, *a, **k):
+        os.kill(os.getpid(), signal.SIGINT)  # arrives while the FMU is being instantiated
+        real(self, *a, **k)
+
+    monkeypatch.setattr(algorithm.Slave, "__init__", init)
+    code = _cli(work, monkeypatch, "run", "--output", "out.csv", "--stop-time", "0.05")
+    assert code == 130
+    err = capsys.readouterr().err.strip()
+    assert err == "ftmanip run: interrupted by SIGINT before the first step", err
+    assert_intact(work)
+
+
+@pytest.mark.parametrize("sig, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143), (signal.SIGHUP, 129)])
+def test_signal_keeps_the_rows_so_far_and_the_previous_file(work, sig, code):
+    p = subprocess.Popen([*FTMANIP, "run", "--output", "out.csv", "--stop-time", "100"], cwd=work,
+                         env=env_for(work), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    while not any(n.startswith("ftmanip-ssp-") for n in os.listdir(work / "tmp")):
+        assert time.monotonic() < deadline and p.poll() is None
+        time.sleep(0.02)
+    time.sleep(2.0)  # loaded, instantiated, stepping
+    p.send_signal(sig)
+    out, err = p.communicate(timeout=60)
+    assert p.returncode == code, err
+    assert "Traceback" not in err
+    assert len(err.strip().splitlines()) == 1, err
+    assert f"interrupted by {sig.name} at t = " in err and "out.partial.csv; out.csv is unchanged" in err
+    rows = (work / "out.partial.csv").read_text().splitlines()
+    assert len(rows) > 100 and rows[0].startswith('"time"')
+    assert len(rows[-1].split(",")) == len(rows[0].split(","))
+    assert_intact(work)
+
+
+@pytest.mark.parametrize("output, fragment", [
+    (".", "is a folder"),
+    ("out.csv/inside.csv", "is not a folder"),
+    ("previous.ssp", "is the input"),
+])
+def test_bad_output_fails_before_the_run(work, output, fragment):
+    shutil.copy(CORRECTED, work / "previous.ssp")
+    t0 = time.perf_counter()
+    r = ftmanip(work, "run", "previous.ssp", "--output", output, "--stop-time", "100")
+    wall = time.perf_counter() - t0
+    one_line_error(r, 1, fragment)
+    assert wall < 5, wall  # the run itself would take about 25 s
+    assert (work / "previous.ssp").read_bytes() == CORRECTED.read_bytes()
+    assert_intact(work)
+
+
+def test_unwritable_output_folder_fails_before_the_run(work):
+    if os.geteuid() == 0:
+        target = "/proc/ftmanip-out.csv"   # not writable even by root
+    else:
+        (work / "ro").mkdir(mode=0o500)
+        target = work / "ro" / "out.csv"
+    r = ftmanip(work, "run", "--output", target, "--stop-time", "100", timeout=10)
+    one_line_error(r, 1, "cannot write into")
+    assert_intact(work)
+
+
+# --- the loader's and the command line's checks ---------------------------------------------------
+
+def test_self_loop_is_refused(work):
+    ssp = craft(work, "loop.ssp", ssd=lambda t: t.replace(
+        "</ssd:Connections>",
+        '  <ssd:Connection startElement="controller" startConnector="u[1]" endElement="controller" '
+        'endConnector="x[1]"/>\n    </ssd:Connections>').replace(
+        '<ssd:Connection startElement="plant" startConnector="x[1]" endElement="controller" endConnector="x[1]"/>', ""))
+    # controller.u[1] is an output, controller.x[1] an input: the connection is well-typed
+    run_and_validate(work, ssp, "controller.u[1] -> controller.x[1]", "to itself")
+
+
+def test_duplicate_component_is_refused(work):
+    def dup(text):
+        a = text.index('<ssd:Component name="trajectory"')
+        b = text.index("</ssd:Component>", a) + len("</ssd:Component>")
+        return text[:b] + text[a:b] + text[b:]
+
+    run_and_validate(work, craft(work, "dup.ssp", ssd=dup), "component 'trajectory'", "declared twice")
+
+
+def test_parameter_bound_twice_is_refused(work):
+    ssv = {"resources/plant.ssv": lambda t: t.replace(
+        "</ssv:Parameters>", '  <ssv:Parameter name="m1"><ssv:Real value="2.0"/></ssv:Parameter>\n  </ssv:Parameters>')}
+    run_and_validate(work, craft(work, "twice.ssp", ssv=ssv), "parameter 'm1'", "bound twice")
+
+
+def test_step_annotation_without_base_step_size(work):
+    ssp = craft(work, "nostep.ssp", ssd=lambda t: t.replace(' baseStepSize="0.0001"', ""))
+    run_and_validate(work, ssp, "FixedStepAlgorithm has no baseStepSize")
+
+
+@pytest.mark.parametrize("args, fragment", [
+    (["--stop-time", "inf"], "argument --stop-time: 'inf' is out of range: must be finite and > 0"),
+    (["--output-interval", "inf"], "argument --output-interval: 'inf' is out of range: must be finite and > 0"),
+    (["--stop-time", "nan"], "argument --stop-time: 'nan' is out of range"),
+    (["--stop-time", "1e300", "--step", "1e-300"], "the limit is 1e+09 steps per run"),
+    (["--stop-time", "1e9"], "the limit is 1e+09 steps per run"),
+    (["--step", "1e-12"], "the limit is 1e+09 steps per run"),
+    (["--stop-time", "1e8", "--step", "0.1", "--output-interval", "0.1"], "the limit is 4 GiB"),
+    (["--output-interval", "1e-4", "--step", "1e-3"], "output_interval = 0.0001 is out of range: must be >= the step"),
+])
+def test_absurd_requests_are_refused_up_front(work, args, fragment):
+    t0 = time.perf_counter()
+    r = ftmanip(work, "run", "--output", "out.csv", *args, timeout=30)
+    assert time.perf_counter() - t0 < 10
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert r.returncode in (1, 2) and "Traceback" not in r.stderr, r.stderr
+    assert len(lines) == 1 and fragment in lines[0], r.stderr
+    assert_intact(work)
+
+
+# --- builds are safe to run concurrently ---------------------------------------------------------
+
+@pytest.fixture
+def checkout(tmp_path):
+    """An unbuilt copy of the sources (fmus/, ssp/, src/), run with PYTHONPATH."""
+    root = Path(__file__).resolve().parents[1]
+    dest = tmp_path / "checkout"
+    ignore = shutil.ignore_patterns("*.fmu", "*.ssp", "__pycache__", "*.egg-info")
+    for d in ("fmus", "ssp", "src"):
+        shutil.copytree(root / d, dest / d, ignore=ignore)
+    return dest
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("command", [["run", "--stop-time", "0.01", "--output", "{i}.csv"], ["build", "--force"]])
+def test_concurrent_runs_and_builds_on_an_unbuilt_checkout(checkout, tmp_path, command):
+    env = dict(os.environ, PYTHONPATH=str(checkout / "src"), TMPDIR=str(tmp_path), XDG_CACHE_HOME=str(tmp_path / "c"))
+    for attempt in range(3):
+        for p in [*checkout.glob("fmus/*.fmu"), *checkout.glob("ssp/*.ssp")]:
+            p.unlink()
+        procs = [subprocess.Popen([*FTMANIP, *[a.format(i=i) for a in command]], cwd=checkout, env=env,
+                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for i in range(2)]
+        for p in procs:
+            out, err = p.communicate(timeout=300)
+            assert p.returncode == 0, (attempt, err)
+        assert sorted(p.name for p in checkout.glob("fmus/*.fmu")) == [
+            "ClosedLoop.fmu", "FiniteTimeController.fmu", "Manipulator3DOF.fmu", "ReferenceTrajectory.fmu"]
+        leftovers = [p.name for p in [*checkout.glob("fmus/.*"), *checkout.glob("ssp/.*")]]
+        assert leftovers == []
