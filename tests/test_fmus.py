@@ -189,6 +189,8 @@ RSS_SCRIPT = textwrap.dedent("""
     fmu, n, h = sys.argv[1], int(sys.argv[2]), float(sys.argv[3])
     md = read_model_description(fmu, validate=False)
     d = extract(fmu)
+    import atexit, shutil
+    atexit.register(shutil.rmtree, d, True)
     mid = md.coSimulation.modelIdentifier
     def rss():
         return int(open("/proc/self/statm").read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
@@ -237,7 +239,8 @@ MISMATCH_SCRIPT = textwrap.dedent("""
     cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
     cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
     md = read_model_description(str(fmu))
-    s = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(fmu)), modelIdentifier=md.coSimulation.modelIdentifier)
+    s = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(fmu), str(tmp / "unzipped")),
+                  modelIdentifier=md.coSimulation.modelIdentifier)
     try:
         s.instantiate(callbacks=cb, loggingOn=False)
         ok = True

@@ -103,13 +103,25 @@ def run_and_validate(work, ssp, *fragments):
     return line
 
 
+@contextlib.contextmanager
+def small_tmpfs(path: Path, size="64k"):
+    path.mkdir()
+    r = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(path)], capture_output=True)
+    if r.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs here: {r.stderr.decode().strip()}")
+    try:
+        yield path
+    finally:
+        subprocess.run(["umount", str(path)], check=True)
+
+
 # --- SSP contents are data, not paths -------------------------------------------------------------
 
 def test_component_name_is_not_a_path(work):
-    evil = "a/../../../../../../../../tmp/ftmanip-evil"
+    evil = "a/../../../escaped"  # unpacked under workdir/_<name> it lands in the work folder itself
     ssp = craft(work, "evil.ssp", ssd=rename_component("plant", evil))
     run_and_validate(work, ssp, f"component '{evil}'", "must not contain")
-    assert not Path("/tmp/ftmanip-evil").exists()
+    assert not (work / "escaped").exists()
 
 
 @pytest.mark.parametrize("source", ["/{outside}", "../{name}", "file:///{outside}", "resources/../../{name}"])
@@ -145,18 +157,20 @@ def test_only_referenced_entries_are_unpacked_within_a_limit(work):
 
 
 @pytest.mark.slow
+@pytest.mark.skipif(os.geteuid() != 0, reason="mounting a tmpfs needs root")
 def test_unreferenced_gigabyte_entry_is_not_unpacked(work):
+    """With TMPDIR on a 64 MiB tmpfs, a run of an SSP holding an unreferenced 1 GiB entry succeeds:
+    the entry is never inflated."""
     ssp = work / "big.ssp"
     shutil.copy(CORRECTED, ssp)
     with zipfile.ZipFile(ssp, "a") as z, z.open("resources/big.bin", "w", force_zip64=True) as f:
         block = b"\0" * (1 << 24)
         for _ in range(64):
             f.write(block)
-    t0 = time.perf_counter()
-    r = ftmanip(work, "run", ssp, "--output", "big.csv", "--stop-time", "0.01")
-    assert r.returncode == 0, r.stderr
-    assert time.perf_counter() - t0 < 20  # inflating 1 GiB would take longer and fill the temp dir
-    assert sorted(os.listdir(work / "tmp")) == []
+    with small_tmpfs(work / "smalltmp", "64m") as tmp:
+        r = ftmanip(work, "run", ssp, "--output", "big.csv", "--stop-time", "0.01", TMPDIR=str(tmp))
+        assert r.returncode == 0, r.stderr
+        assert os.listdir(tmp) == []
 
 
 # --- native code only from where only the user could have put it ------------------------------------
@@ -286,18 +300,6 @@ def test_full_disk_keeps_the_previous_file(work, monkeypatch, capsys):
     assert_intact(work)
 
 
-@contextlib.contextmanager
-def small_tmpfs(path: Path, size="64k"):
-    path.mkdir()
-    r = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(path)], capture_output=True)
-    if r.returncode != 0:
-        pytest.skip(f"cannot mount a tmpfs here: {r.stderr.decode().strip()}")
-    try:
-        yield path
-    finally:
-        subprocess.run(["umount", str(path)], check=True)
-
-
 @pytest.mark.skipif(os.geteuid() != 0, reason="mounting a tmpfs needs root")
 def test_really_full_disk_keeps_the_previous_file(work):
     with small_tmpfs(work / "small") as small:
@@ -360,6 +362,21 @@ def test_bad_output_fails_before_the_run(work, output, fragment):
     assert wall < 5, wall  # the run itself would take about 25 s
     assert (work / "previous.ssp").read_bytes() == CORRECTED.read_bytes()
     assert_intact(work)
+
+
+def test_plot_folder_that_is_a_file_fails_before_the_run(work):
+    r = ftmanip(work, "run", "--output", "new.csv", "--plot", "out.csv", "--stop-time", "100", timeout=10)
+    one_line_error(r, 1, "--plot out.csv", "is not a folder")
+    assert not (work / "new.csv").exists()
+    assert_intact(work)
+
+
+def test_validate_reports_an_ssp_over_the_size_limit(work, monkeypatch):
+    from ftmanip import ssp
+
+    monkeypatch.setattr("ftmanip.master.system.MAX_EXTRACT_BYTES", 1 << 19)
+    findings = ssp.validate_ssp(CORRECTED)
+    assert findings and all("past the limit of 0.5 MiB unpacked per SSP" in f for f in findings), findings
 
 
 def test_unwritable_output_folder_fails_before_the_run(work):
@@ -442,7 +459,7 @@ def checkout(tmp_path):
 @pytest.mark.parametrize("command", [["run", "--stop-time", "0.01", "--output", "{i}.csv"], ["build", "--force"]])
 def test_concurrent_runs_and_builds_on_an_unbuilt_checkout(checkout, tmp_path, command):
     env = dict(os.environ, PYTHONPATH=str(checkout / "src"), TMPDIR=str(tmp_path), XDG_CACHE_HOME=str(tmp_path / "c"))
-    for attempt in range(3):
+    for attempt in range(10):
         for p in [*checkout.glob("fmus/*.fmu"), *checkout.glob("ssp/*.ssp")]:
             p.unlink()
         procs = [subprocess.Popen([*FTMANIP, *[a.format(i=i) for a in command]], cwd=checkout, env=env,

@@ -226,7 +226,7 @@ def run_ecos(ssp, stop_time=None, step=None, output_interval=1e-3, extra=(), par
     # feedthrough), not the command the plant received ("plant::u[1]", applied from t_k on).
     ids = ["::".join(run.drives.get((c, v), (c, v))) for c, names in run.record.items() for v in names]
     table = run.table()
-    with _one_cpu(pin):
+    with _one_cpu(pin), _own_tmpdir():
         sim = eco.EcosSimulation(ssp_path=str(run.path), step_size=run.h)
         try:
             get = sim.get_real
@@ -242,6 +242,22 @@ def run_ecos(ssp, stop_time=None, step=None, output_interval=1e-3, extra=(), par
     if abs(t_end - run.label(run.n)) > 1e-6 * run.h * run.n:
         raise RuntimeError(f"ecos stopped at t = {t_end}, expected {run.label(run.n)}")
     return table.result()
+
+
+@contextmanager
+def _own_tmpdir():
+    """TMPDIR pointed at a folder removed afterwards: Ecos unpacks the SSP into an ``ecos_ssp_*``
+    folder of the temp dir and leaves it there."""
+    old = os.environ.get("TMPDIR")
+    with tempfile.TemporaryDirectory(prefix="ftmanip-ecos-") as tmp:
+        os.environ["TMPDIR"] = tmp
+        try:
+            yield tmp
+        finally:
+            if old is None:
+                os.environ.pop("TMPDIR", None)
+            else:
+                os.environ["TMPDIR"] = old
 
 
 RUNNERS = {"fmpy": run_fmpy_ssp, "libcosim": run_libcosim, "ecos": run_ecos}
