@@ -141,6 +141,22 @@ def test_missing_ssv_is_named(work):
     assert "SystemStructure.ssd" not in line
 
 
+def test_entries_inside_an_fmu_stay_inside(work):
+    """An FMU entry that climbs out ('../../x') is unpacked inside the FMU's folder (zipfile drops the
+    '..'), never beside it."""
+    fmu = work / "plant.fmu"
+    with zipfile.ZipFile(CORRECTED) as z:
+        fmu.write_bytes(z.read("resources/Manipulator3DOF.fmu"))
+    with zipfile.ZipFile(fmu, "a") as z:
+        z.writestr("../../../escaped-from-fmu", b"x")  # from workdir/0/: the work folder
+    ssp = craft(work, "fmu-escape.ssp", drop={"resources/Manipulator3DOF.fmu"},
+                entries=[("resources/Manipulator3DOF.fmu", fmu.read_bytes())])
+    r = ftmanip(work, "run", ssp, "--output", "new.csv", "--stop-time", "0.01")
+    assert r.returncode == 0, r.stderr
+    assert [p for p in work.rglob("escaped-from-fmu")] == []
+    assert_intact(work)
+
+
 def test_only_referenced_entries_are_unpacked_within_a_limit(work):
     from ftmanip.master import SystemError_, load_ssp
 
@@ -204,6 +220,7 @@ def run_ok(work, *extra, **env):
     r = ftmanip(work, "run", "--output", "new.csv", "--stop-time", "0.05", *extra, **env)
     assert r.returncode == 0, r.stderr
     assert len((work / "new.csv").read_text().splitlines()) == 52  # header + 0..50 ms: a full run
+    assert_intact(work)
     return r
 
 
@@ -359,7 +376,7 @@ def test_bad_output_fails_before_the_run(work, output, fragment):
     r = ftmanip(work, "run", "previous.ssp", "--output", output, "--stop-time", "100")
     wall = time.perf_counter() - t0
     one_line_error(r, 1, fragment)
-    assert wall < 5, wall  # the run itself would take about 25 s
+    assert wall < 2, wall  # about 0.2 s, interpreter start included; the run itself would take 25 s
     assert (work / "previous.ssp").read_bytes() == CORRECTED.read_bytes()
     assert_intact(work)
 
