@@ -12,22 +12,30 @@ FTMANIP_BUILD_ID_FILE = "_fmu_build_id.txt"   # written into the bundled package
 FTMANIP_BUILD_ENV = "FTMANIP_FMU_BUILDING"     # set by the builder while pythonfmu imports the script
 
 
-# The part of ftmanip an FMU runs (bundled and hashed); editing anything else (the master, the
-# CLI, the studies) leaves the FMUs current.
-FTMANIP_RUNTIME_FILES = (
-    "__init__.py", "validation.py", "dynamics.py", "plant.py", "trajectory.py", "observers.py",
-    "controller.py", "fmi/__init__.py", "fmi/slave.py", "fmi/_guard.py",
-    "fmi/_shim/fmi2_status_shim.c",  # not run from the bundle, but part of the FMU: staleness
-)
+# An FMU bundles the whole ftmanip package: the Python sources and the status shim's C source
+# (not run from the bundle, but part of the FMU: staleness).  No list to keep up to date, so no
+# module can be missing from a bundle; the price is that any edit of the package makes the FMUs
+# stale (`ftmanip build` and `ftmanip run` rebuild them in seconds).
+FTMANIP_BUNDLED_SUFFIXES = (".py", ".c")
+
+
+def ftmanip_package_files(pkg_dir):
+    """Paths relative to pkg_dir ('/'-separated, sorted) of every file an FMU bundles."""
+    out = []
+    for d, dirs, files in _ft_os.walk(pkg_dir):
+        dirs[:] = sorted(x for x in dirs if x != "__pycache__" and not x.startswith("."))
+        rel = _ft_os.path.relpath(d, pkg_dir)
+        for f in files:
+            if f.endswith(FTMANIP_BUNDLED_SUFFIXES):
+                out.append(f if rel == "." else "/".join([*rel.split(_ft_os.sep), f]))
+    return sorted(out)
 
 
 def ftmanip_source_hash(pkg_dir):
-    """sha256 over the runtime files (relative path + bytes)."""
+    """sha256 over the bundled files (relative path + bytes)."""
     h = _ft_hashlib.sha256()
-    for rel in FTMANIP_RUNTIME_FILES:
+    for rel in ftmanip_package_files(pkg_dir):
         f = _ft_os.path.join(pkg_dir, *rel.split("/"))
-        if not _ft_os.path.isfile(f):
-            continue
         h.update(rel.encode() + b"\0")
         with open(f, "rb") as fh:
             h.update(fh.read())

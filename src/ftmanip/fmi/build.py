@@ -4,7 +4,7 @@
     fmu = build_fmu(Path("fmus/Toy/Toy.py"), Path("build/fmus"))
 
 What build_fmu does (in-process, pythonfmu's FmuBuilder library API):
-1. bundles the runtime part of the ftmanip package (_guard.FTMANIP_RUNTIME_FILES; default: the
+1. bundles the whole ftmanip package (_guard.ftmanip_package_files; default: the
    imported one's directory) as resources/ftmanip and bakes a build id ``<__version__>+<sha256[:16] of the bundled files>`` into
    resources/ftmanip/_fmu_build_id.txt;
 2. ships the slave script unchanged as resources/<Name>_ftimpl.py and generates the slave module
@@ -148,11 +148,9 @@ def build_fmu(script: Path, dest_dir: Path, project_files: Sequence[Path] = (), 
         (src / script.name).write_text(_guarded_script(script, build_id, impl))
         shutil.copy2(script, src / f"{impl}.py")
         pkg = td / "bundle" / "ftmanip"
-        for rel in _guard.FTMANIP_RUNTIME_FILES:
-            f = package_dir / rel
-            if f.is_file():
-                (pkg / rel).parent.mkdir(parents=True, exist_ok=True)
-                shutil.copy2(f, pkg / rel)
+        for rel in _guard.ftmanip_package_files(str(package_dir)):
+            (pkg / rel).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(package_dir / rel, pkg / rel)
         (pkg / _guard.FTMANIP_BUILD_ID_FILE).write_text(build_id + "\n")
         out = td / "out"
         sys.modules.pop(stem, None)

@@ -12,7 +12,6 @@
     python -m ftmanip.fmi.readme --references   # also rewrite the reference CSVs
 
 tests/test_fmus.py checks that the committed tables and CSVs equal what this module produces.
-This module is not bundled into the FMUs (not in _guard.FTMANIP_RUNTIME_FILES).
 """
 from __future__ import annotations
 
