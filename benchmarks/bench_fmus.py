@@ -6,7 +6,7 @@ Per step the closed-loop-relevant calls are made, as a Gauss-Seidel master does 
   plant:       setReal(u[1..3]); doStep; getReal(x[1..3])
   controller:  setReal(x, xd, vd, ad: 12 inputs); getReal(u[1..3]); doStep
   trajectory:  doStep; getReal(xd, vd, ad: 9 outputs)
-with the corrected scenario's parameters (ftmanip.ssp.scenario_parameters(CORRECTED)) and inputs
+with the corrected scenario's parameters (ftmanip.systems.SYSTEMS["Manipulator_corrected"].parameters()) and inputs
 taken from a closed loop (plant near the reference). "doStep" is the doStep call alone, "step" the
 whole sequence. Median over the repeats of the mean over ``--steps`` steps. Prints a Markdown table.
 """
@@ -25,7 +25,7 @@ from fmpy.fmi2 import FMU2Slave
 
 from ftmanip.build import build_fmus, fmu_path
 from ftmanip.scenarios import CORRECTED
-from ftmanip.ssp import scenario_parameters
+from ftmanip.systems import SYSTEMS
 from ftmanip.trajectory import Trajectory
 
 X = [f"x[{j}]" for j in (1, 2, 3)]
@@ -59,7 +59,7 @@ def bench(name, unzip, h, steps, repeats):
         inputs.append(([q + 1e-3 for q in xd] + xd + vd + ad, [5.0 * math.sin(k * h), 1.0, -0.5]))
     t_do, t_all = [], []
     for r in range(repeats):
-        s, vr = instance(name, unzip, scenario_parameters(CORRECTED)[comp])
+        s, vr = instance(name, unzip, SYSTEMS["Manipulator_corrected"].parameters()[comp])
         pick = lambda names: [vr[n] for n in names if n in vr]  # noqa: E731
         vx, vu, vref = pick(X), pick(U), pick(REF)
         vin = vx + vref

@@ -1,7 +1,6 @@
 """fmus/ClosedLoop.fmu (ftmanip.container): structure, validity, staleness, and its 10 s run
 compared with (a) a hand-written loop with the container's stepping and (b) ftmanip.master."""
 
-import dataclasses
 import subprocess
 import sys
 import time
@@ -14,7 +13,9 @@ import pytest
 from ftmanip import container as ct
 from ftmanip.build import FMU_DIR, SSP_DIR
 from ftmanip.scenarios import CORRECTED
-from ftmanip.ssp import CONNECTIONS, scenario_parameters
+from ftmanip.systems import SYSTEMS, with_params
+
+SYSTEM = SYSTEMS["Manipulator_corrected"]
 
 SSP = SSP_DIR / "Manipulator_corrected.ssp"
 BIN = Path(sys.executable).parent
@@ -109,7 +110,7 @@ def test_interface(md):
     var = {v.name: v for v in md.modelVariables}
     for name in REQUIRED:
         assert var[name].causality == "output", name
-    params = scenario_parameters(CORRECTED)
+    params = SYSTEM.parameters()
     for comp, v in ct.EXPOSED_PARAMETERS:
         p = var[f"{comp}.{v}"]
         assert (p.causality, p.variability) == ("parameter", "fixed")
@@ -119,7 +120,7 @@ def test_interface(md):
     # every Real output of every embedded FMU is exposed as component.variable
     from fmpy import read_model_description
 
-    from ftmanip.ssp import FMUS
+    FMUS = SYSTEM.fmus()
 
     for comp, name in FMUS.items():
         sub = read_model_description(str(FMU_DIR / f"{name}.fmu"))
@@ -135,20 +136,20 @@ def test_configuration(fmu):
     mt, _, sequential = map(int, body[0].split())
     assert (mt, sequential) == (0, 1)                  # sequential (Gauss-Seidel), one thread
     assert float(body[1]) == CORRECTED.step            # internal step
-    from ftmanip.ssp import FMUS
+    FMUS = SYSTEM.fmus()
 
     assert [ln.split()[0] for ln in body[3:12:3]] == [f"{FMUS[c]}.fmu" for c in ct.ORDER]
     # every scenario parameter is a start value of its FMU (one line per value in the start tables)
     n_start = sum(int(lines[i + 1].split()[0]) for i, ln in enumerate(lines) if ln.startswith("# Start values"))
-    assert n_start == sum(len(p) for p in scenario_parameters(CORRECTED).values())
-    assert len(CONNECTIONS) == 15
+    assert n_start == sum(len(p) for p in SYSTEM.parameters().values())
+    assert len(SYSTEM.connections) == 15
 
 
 def test_current_and_stale(fmu):
     assert ct.container_is_current(fmu)
-    assert ct.stored_digest(fmu) == ct._inputs_digest(CORRECTED, FMU_DIR)
-    other = dataclasses.replace(CORRECTED, controller=dataclasses.replace(CORRECTED.controller, t_switch=0.3))
-    assert ct._inputs_digest(other, FMU_DIR) != ct._inputs_digest(CORRECTED, FMU_DIR)
+    assert ct.stored_digest(fmu) == ct._inputs_digest(SYSTEM, FMU_DIR)
+    other = with_params(SYSTEM, "controller", t_switch=0.3)
+    assert ct._inputs_digest(other, FMU_DIR) != ct._inputs_digest(SYSTEM, FMU_DIR)
 
 
 def test_valid(fmu):

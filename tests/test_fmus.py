@@ -31,10 +31,13 @@ from ftmanip.controller import ControllerParams, FiniteTimeController as Law  # 
 from ftmanip.dynamics import ManipulatorModel  # noqa: E402
 from ftmanip.fmi import readme as rd  # noqa: E402
 from ftmanip.scenarios import CORRECTED  # noqa: E402
-from ftmanip.ssp import scenario_parameters  # noqa: E402
+from ftmanip.systems import FMU_NAMES, SYSTEMS  # noqa: E402
 
 PLANT, CTRL, TRAJ = "Manipulator3DOF", "FiniteTimeController", "ReferenceTrajectory"
-NAMES = (PLANT, CTRL, TRAJ)
+CT, ENC = "ComputedTorqueController", "Encoder"
+NAMES = (PLANT, CTRL, TRAJ)           # the paper's three, for the tests specific to them
+ALL = tuple(FMU_NAMES)                # every FMU, for the tests every FMU must pass
+assert set(NAMES) <= set(ALL)
 OK, WARNING, DISCARD, ERROR, FATAL = range(5)
 PY = sys.executable
 BIN = Path(sys.executable).parent
@@ -130,7 +133,7 @@ class Inst:
 @pytest.fixture(scope="module")
 def models(built, tmp_path_factory):
     d = tmp_path_factory.mktemp("unzipped")
-    return {n: Model(n, extract(str(fmu_path(n)), str(d / n))) for n in NAMES}
+    return {n: Model(n, extract(str(fmu_path(n)), str(d / n))) for n in ALL}
 
 
 @pytest.fixture
@@ -149,7 +152,7 @@ def make(models):
 
 
 def corrected(component):
-    return scenario_parameters(CORRECTED)[component]
+    return SYSTEMS["Manipulator_corrected"].parameters()[component]
 
 
 def loop(plant, ctrl, traj, t, steps, mirror=None, record=None):
@@ -272,7 +275,7 @@ def _jobs_for(name, key, tmp):
     if key == "fmutool":
         return [str(BIN / "fmutool"), "-input", fmu, "-check"]
     if key == "rss":
-        return [PY, "-c", RSS_SCRIPT, fmu, "1000", "1e-4" if name == CTRL else "1e-3"]
+        return [PY, "-c", RSS_SCRIPT, fmu, "1000", "1e-4" if name in (CTRL, CT, ENC) else "1e-3"]
     if key == "mismatch":
         return [PY, "-c", MISMATCH_SCRIPT, str(tmp / "mismatch")]
     raise KeyError(key)
@@ -521,19 +524,24 @@ def _drive(inst, name, t, n, h):
     for k in range(n):
         if name == PLANT:
             inst.setr(U + ["tau_ext[2]"], _torque(t) + [0.1 * math.sin(t)])
-        elif name == CTRL:
+        elif name in (CTRL, CT):
             inst.setr(CTRL_IN, [0.1 * math.sin(10 * t + j) for j in range(12)])
+        elif name == ENC:
+            inst.setr(X, [0.1 * math.sin(10 * t + j) for j in range(3)])
         assert inst.step(t, h) == OK, inst.log.text()
         t += h
         rec.append(inst.get(outs))
     return rec
 
 
-@pytest.mark.parametrize("name", NAMES)
+NOISY_ENCODER = {"resolution[2]": 1e-4, "noise_std[1]": 1e-3, "noise_std[3]": 2e-3, "seed": 7.0, "delay": 3.0}
+
+
+@pytest.mark.parametrize("name", ALL)
 def test_state_save_restore_serialize_standalone(make, name):
-    h = 1e-4 if name == CTRL else 1e-3
+    h = 1e-4 if name in (CTRL, CT, ENC) else 1e-3
     a = make(name, "a")
-    assert a.init() == OK
+    assert a.init(NOISY_ENCODER if name == ENC else None) == OK
     t = 0.0
     _drive(a, name, t, 50, h)
     t = 50 * h
@@ -702,7 +710,7 @@ def test_invalid_parameter_refused_at_exit_initialization(make, name, params, ex
     s.free()
 
 
-@pytest.mark.parametrize("name", NAMES)
+@pytest.mark.parametrize("name", ALL)
 def test_do_step_before_initialization(make, name):
     s = make(name)
     assert s.step(0.0, 1e-3) == ERROR
@@ -715,7 +723,7 @@ def test_do_step_before_initialization(make, name):
 
 
 # ============================================================================ readme, reference
-@pytest.mark.parametrize("name", NAMES)
+@pytest.mark.parametrize("name", ALL)
 def test_readme_variable_table_is_current(built, name):
     committed = rd.committed_table(rd.readme_path(name))
     assert committed is not None, f"{rd.readme_path(name)}: table markers missing"
@@ -723,14 +731,14 @@ def test_readme_variable_table_is_current(built, name):
         f"{rd.readme_path(name)} is stale: run python -m ftmanip.fmi.readme"
 
 
-@pytest.mark.parametrize("name", NAMES)
+@pytest.mark.parametrize("name", ALL)
 def test_standalone_simulate_exits_0(jobs, name):
     rc, out, err = jobs.result(name, "simulate")
     assert rc == 0, err
     assert "error" not in (out + err).lower(), out + err
 
 
-@pytest.mark.parametrize("name", NAMES)
+@pytest.mark.parametrize("name", ALL)
 def test_standalone_result_matches_reference(jobs, name):
     rc, out, err = jobs.result(name, "simulate_out")
     assert rc == 0, err
@@ -745,7 +753,7 @@ def test_standalone_result_matches_reference(jobs, name):
 
 
 # ==================================================================================== CLI, RSS
-@pytest.mark.parametrize("name", NAMES)
+@pytest.mark.parametrize("name", ALL)
 def test_fmpy_validate_and_fmutool_check(jobs, name):
     rc, out, err = jobs.result(name, "validate")
     assert rc == 0 and "No problems found" in out, out + err
@@ -754,7 +762,7 @@ def test_fmpy_validate_and_fmutool_check(jobs, name):
     assert "ERROR" not in out + err and "No semantic error" in out + err, out + err
 
 
-@pytest.mark.parametrize("name", NAMES)
+@pytest.mark.parametrize("name", ALL)
 def test_1000_instantiate_cycles_rss(jobs, name):
     rc, out, err = jobs.result(name, "rss")
     assert rc == 0, out + err

@@ -13,11 +13,12 @@ from ftmanip import metrics, reference
 from ftmanip.build import SSP_DIR
 from ftmanip.master import JACOBI, SystemError_, dependency_order, load_ssp, simulate
 from ftmanip.plant import Plant
-from ftmanip.results import COLUMNS
+from ftmanip.reference import columns
 from ftmanip.scenarios import CORRECTED
 
 CORRECTED_SSP = SSP_DIR / "Manipulator_corrected.ssp"
 PAPER_SSP = SSP_DIR / "Manipulator_paper.ssp"
+COLUMNS = columns(CORRECTED)
 FTMANIP = [sys.executable, "-m", "ftmanip"]
 
 

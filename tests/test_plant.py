@@ -232,3 +232,48 @@ def test_step_uses_callers_time():
 def test_max_step_must_be_positive(value):
     with pytest.raises(ValueError, match="max_step"):
         PlantParams(max_step=value)
+
+
+# --- friction -------------------------------------------------------------------------------------
+FRICTION = dict(friction_coulomb=(2.0, 0.1, 0.1), friction_viscous=(2.0, 0.02, 0.02))
+
+
+def test_default_plant_has_no_friction_and_keeps_its_substep():
+    """With the defaults the plant is the paper's: the frictionless right-hand side, sub-steps of max_step."""
+    p = Plant()
+    assert not p.params.has_friction
+    assert p.substep == p.params.max_step
+    assert p.friction([1.0, -2.0, 3.0]) == [0.0, 0.0, 0.0]
+
+
+def test_energy_lost_equals_friction_work():
+    """dE/dt = u.v - F(v).v with tau_d = 0: the energy lost is the friction work, to the accuracy of
+    the trapezoidal quadrature of both powers at h = 1e-4 s (as test_energy_change_equals_input_work)."""
+    h, T = 1e-4, 0.5
+    plant = Plant(PlantParams(disturbance=NO_DIST, **FRICTION))
+    u = np.array([40.0, 0.5, -0.2])
+    E0 = plant.energy()
+    p_in = [u @ np.array(plant.v)]
+    p_f = [np.array(plant.friction(plant.v)) @ np.array(plant.v)]
+    for k in range(round(T / h)):
+        plant.step(k * h, h, u.tolist())
+        p_in.append(u @ np.array(plant.v))
+        p_f.append(np.array(plant.friction(plant.v)) @ np.array(plant.v))
+    W_in, W_f = trapezoid(p_in, dx=h), trapezoid(p_f, dx=h)
+    assert W_f > 1.0                                  # friction really dissipates ...
+    assert abs(W_in) > 10.0                           # ... against a real input
+    assert abs((plant.energy() - E0) - (W_in - W_f)) < 1e-6 * W_f
+
+
+def test_coulomb_friction_sub_step_keeps_rk4_stable():
+    """Stiff regularised Coulomb friction (f_c / v_s = 500 per unit velocity): the sub-step shrinks
+    to 1 / (lambda_max(M^-1) stiffness), and free motion then only loses energy, at every step."""
+    plant = Plant(PlantParams(disturbance=NO_DIST, manipulator=ManipulatorParams(g=0.0), v0=(1.0, 2.0, -3.0),
+                              friction_coulomb=(0.5, 0.5, 0.5)))
+    assert plant.substep < plant.params.max_step / 10
+    E = [plant.energy()]
+    for k in range(1000):
+        plant.step(k * 1e-4, 1e-4, (0.0, 0.0, 0.0))
+        E.append(plant.energy())
+    assert all(b <= a + 1e-12 for a, b in zip(E, E[1:]))
+    assert E[-1] < 0.95 * E[0]

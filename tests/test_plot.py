@@ -5,7 +5,11 @@ import pytest
 pytest.importorskip("matplotlib")
 
 from ftmanip.plot import plot_results  # noqa: E402
-from ftmanip.results import COLUMNS, write_csv  # noqa: E402
+from ftmanip.reference import columns  # noqa: E402
+from ftmanip.results import write_csv  # noqa: E402
+from ftmanip.scenarios import CORRECTED  # noqa: E402
+
+COLUMNS = columns(CORRECTED)
 
 NAMES = ("fig3_velocity", "fig4_disturbance", "fig5_tracking", "tracking_error", "commands")
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"

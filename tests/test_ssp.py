@@ -14,7 +14,9 @@ from lxml import etree  # noqa: E402
 
 from ftmanip import ssp  # noqa: E402
 from ftmanip.build import FMU_DIR, SSP_DIR, build_all  # noqa: E402
-from ftmanip.scenarios import CORRECTED, SCENARIOS  # noqa: E402
+from ftmanip.systems import FMU_NAMES, SYSTEMS  # noqa: E402
+
+CORRECTED = SYSTEMS["Manipulator_corrected"]
 
 SCHEMA_DIR = Path(fmpy.__file__).parent / "ssp" / "schema"
 
@@ -22,7 +24,7 @@ SCHEMA_DIR = Path(fmpy.__file__).parent / "ssp" / "schema"
 @pytest.fixture(scope="module")
 def archives():
     list(build_all())
-    return {name: SSP_DIR / f"{ssp.ssp_name(sc)}.ssp" for name, sc in SCENARIOS.items()}
+    return {name.removeprefix("Manipulator_"): ssp.ssp_path(s) for name, s in SYSTEMS.items()}
 
 
 def test_sources_are_current(tmp_path):
@@ -38,16 +40,21 @@ SOURCES = sorted(SSP_DIR.glob("*/SystemStructure.ssd")) + sorted(SSP_DIR.glob("*
 
 @pytest.mark.parametrize("path", SOURCES, ids=lambda p: str(p.relative_to(SSP_DIR)))
 def test_sources_match_the_xsd(path):
-    assert len(SOURCES) == 8
+    assert len(SOURCES) == sum(1 + len(s.components) for s in SYSTEMS.values())
     xsd = "SystemStructureDescription.xsd" if path.suffix == ".ssd" else "SystemStructureParameterValues.xsd"
     schema = etree.XMLSchema(file=str(SCHEMA_DIR / xsd))
     assert schema.validate(etree.parse(str(path))), [str(e) for e in schema.error_log]
 
 
-def test_scenario_parameters_cover_every_fmu_parameter():
-    for comp, params in ssp.scenario_parameters(CORRECTED).items():
-        md = read_model_description(str(FMU_DIR / f"{ssp.FMUS[comp]}.fmu"))
+@pytest.mark.parametrize("system", SYSTEMS.values(), ids=lambda s: s.name)
+def test_system_parameters_cover_every_fmu_parameter(system, archives):
+    for comp, params in system.parameters().items():
+        md = read_model_description(str(FMU_DIR / f"{system.fmus()[comp]}.fmu"))
         assert set(params) == {v.name for v in md.modelVariables if v.causality == "parameter"}, comp
+
+
+def test_every_fmu_is_in_some_system():
+    assert sorted(FMU_NAMES) == sorted(p.parent.name for p in FMU_DIR.glob("*/*.py") if p.stem == p.parent.name)
 
 
 def test_archives_validate_clean(archives):
@@ -60,14 +67,14 @@ def test_build_is_incremental(archives):
 
 
 def test_fmpy_reads_components_and_connections(archives):
-    for path in archives.values():
+    for name, path in archives.items():
+        want = SYSTEMS[f"Manipulator_{name}"]
         system = read_ssd(str(path)).system
-        assert sorted(c.name for c in system.elements) == ["controller", "plant", "trajectory"]
-        assert len(system.connections) == 15
+        assert sorted(c.name for c in system.elements) == sorted(want.fmus())
         assert {(c.startElement, c.startConnector, c.endElement, c.endConnector)
-                for c in system.connections} == set(ssp.CONNECTIONS)
+                for c in system.connections} == set(want.connections)
         with zipfile.ZipFile(path) as z:
-            assert {f"resources/{f}.fmu" for f in ssp.FMUS.values()} <= set(z.namelist())
+            assert {f"resources/{f}.fmu" for f in want.fmus().values()} <= set(z.namelist())
 
 
 def _value(p):
@@ -78,7 +85,7 @@ def test_ssv_values_equal_the_corrected_scenario(archives):
     system = read_ssd(str(archives["corrected"])).system
     got = {c.name: {p.name: _value(p) for b in c.parameterBindings for ps in b.parameterValues for p in ps.parameters}
            for c in system.elements}
-    want = ssp.scenario_parameters(CORRECTED)
+    want = CORRECTED.parameters()
     assert got == want
     for comp in want:  # exact types too (bool is not int, Integer choices)
         assert {k: type(v) for k, v in got[comp].items()} == {k: type(v) for k, v in want[comp].items()}
@@ -92,8 +99,8 @@ def test_default_experiment_step(archives):
         de = root.find("ssd:DefaultExperiment", ssp.NS)
         algo = de.find("ssd:Annotations/ssc:Annotation[@type='com.opensimulationplatform']/osp:Algorithm/"
                        "osp:FixedStepAlgorithm", ssp.NS)
-        assert float(algo.get("baseStepSize")) == SCENARIOS[name].step
-        assert (float(de.get("startTime")), float(de.get("stopTime"))) == (0.0, SCENARIOS[name].stop_time)
+        assert float(algo.get("baseStepSize")) == SYSTEMS[f"Manipulator_{name}"].step
+        assert (float(de.get("startTime")), float(de.get("stopTime"))) == (0.0, SYSTEMS[f"Manipulator_{name}"].stop_time)
 
 
 # --- broken variants -----------------------------------------------------------------------------

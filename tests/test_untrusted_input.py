@@ -21,6 +21,7 @@ from pathlib import Path
 import pytest
 
 from ftmanip.build import SSP_DIR
+from ftmanip.systems import FMU_NAMES
 
 CORRECTED = SSP_DIR / "Manipulator_corrected.ssp"
 FTMANIP = [sys.executable, "-m", "ftmanip.cli"]
@@ -484,7 +485,7 @@ def test_concurrent_runs_and_builds_on_an_unbuilt_checkout(checkout, tmp_path, c
         for p in procs:
             out, err = p.communicate(timeout=300)
             assert p.returncode == 0, (attempt, err)
-        assert sorted(p.name for p in checkout.glob("fmus/*.fmu")) == [
-            "ClosedLoop.fmu", "FiniteTimeController.fmu", "Manipulator3DOF.fmu", "ReferenceTrajectory.fmu"]
+        assert sorted(p.name for p in checkout.glob("fmus/*.fmu")) == sorted(
+            [f"{n}.fmu" for n in FMU_NAMES] + ["ClosedLoop.fmu"])
         leftovers = [p.name for p in [*checkout.glob("fmus/.*"), *checkout.glob("ssp/.*")]]
         assert leftovers == []

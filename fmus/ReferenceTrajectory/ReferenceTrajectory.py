@@ -4,10 +4,9 @@ ftmanip.trajectory; this file only declares the interface."""
 
 from pythonfmu import DefaultExperiment
 
-from ftmanip.fmi.slave import FtSlave, Var, joints, span
+from ftmanip.fmi.parameters import parameter_variables, unflatten
+from ftmanip.fmi.slave import FtSlave, joints, span
 from ftmanip.trajectory import Trajectory, TrajectoryParams
-
-_T = TrajectoryParams()
 
 
 class ReferenceTrajectory(FtSlave):
@@ -18,20 +17,13 @@ class ReferenceTrajectory(FtSlave):
         *joints("xd", "output", "position", description="reference position of joint {i}"),
         *joints("vd", "output", "velocity", description="reference velocity of joint {i}"),
         *joints("ad", "output", "acceleration", description="reference acceleration of joint {i}"),
-        *joints("amplitude", "parameter", "position", start=_T.amplitude, description="amplitude of joint {i}"),
-        *[Var(f"omega[{j}]", "parameter", start=_T.omega[j - 1], unit="rad/s", min=0.0,
-              description=f"angular frequency of joint {j}") for j in (1, 2, 3)],
-        *[Var(f"phase[{j}]", "parameter", start=_T.phase[j - 1], unit="rad",
-              description=f"phase of joint {j}") for j in (1, 2, 3)],
-        *joints("offset", "parameter", "position", start=_T.offset, description="offset of joint {i}"),
+        *parameter_variables(TrajectoryParams),
     ]
 
     def setup(self):
-        g = self.get
-        self.traj = Trajectory(TrajectoryParams(*[[g(f"{n}[{j}]") for j in (1, 2, 3)]
-                                                  for n in ("amplitude", "omega", "phase", "offset")]))
+        self.traj = Trajectory(unflatten(TrajectoryParams, self.get))
         self.i_out = span(self.VR.xd + self.VR.vd + self.VR.ad)
-        self._publish(self._time)
+        self._publish(self.time)
 
     def _publish(self, t):
         xd, vd, ad = self.traj.evaluate(t)

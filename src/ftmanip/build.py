@@ -9,33 +9,30 @@ from __future__ import annotations
 import zipfile
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[2]
-FMU_DIR = ROOT / "fmus"
-SSP_DIR = ROOT / "ssp"
-FMU_NAMES = ("Manipulator3DOF", "FiniteTimeController", "ReferenceTrajectory")
+from . import layout
+from .container import build_container
+from .ssp import build_ssps, validate_ssp
+from .systems import FMU_NAMES
 
 
-DIGEST_PREFIX = b"ftmanip inputs sha256="
-
-
-def stored_digest(path) -> str | None:
-    """The inputs digest an archive (.ssp, container .fmu) was built from, kept in its zip comment."""
-    try:
-        with zipfile.ZipFile(path) as z:
-            c = z.comment
-    except (OSError, zipfile.BadZipFile):
-        return None
-    return c[len(DIGEST_PREFIX):].decode() if c.startswith(DIGEST_PREFIX) else None
+def __getattr__(name):  # the checkout's folders, looked up when asked (ftmanip.layout)
+    if name == "FMU_DIR":
+        return layout.fmu_dir()
+    if name == "SSP_DIR":
+        return layout.ssp_dir()
+    if name == "ROOT":
+        return layout.root()
+    raise AttributeError(name)
 
 
 def _require_checkout():
-    if not (FMU_DIR / FMU_NAMES[0] / f"{FMU_NAMES[0]}.py").is_file():
-        raise OSError(f"{FMU_DIR}: FMU sources not found (ftmanip build needs a source checkout, "
-                      "installed with pip install -e .)")
+    src = layout.fmu_dir() / FMU_NAMES[0] / f"{FMU_NAMES[0]}.py"
+    if not src.is_file():
+        raise OSError(f"{src.parent}: FMU sources not found (ftmanip build needs a source checkout)")
 
 
 def fmu_path(name: str) -> Path:
-    return FMU_DIR / f"{name}.fmu"
+    return layout.fmu_dir() / f"{name}.fmu"
 
 
 def fmu_is_current(name: str) -> bool:
@@ -44,7 +41,7 @@ def fmu_is_current(name: str) -> bool:
     path = fmu_path(name)
     if not path.is_file():
         return False
-    script = (FMU_DIR / name / f"{name}.py").read_bytes()
+    script = (layout.fmu_dir() / name / f"{name}.py").read_bytes()
     try:
         with zipfile.ZipFile(path) as z:
             bundled_id = z.read("resources/ftmanip/_fmu_build_id.txt").decode().strip()
@@ -61,7 +58,7 @@ def build_fmus(force: bool = False):
     _require_checkout()
     for name in FMU_NAMES:
         if force or not fmu_is_current(name):
-            yield build_fmu(FMU_DIR / name / f"{name}.py", FMU_DIR), True
+            yield build_fmu(layout.fmu_dir() / name / f"{name}.py", layout.fmu_dir()), True
         else:
             yield fmu_path(name), False
 
@@ -71,15 +68,9 @@ def build_all(force: bool = False):
     results = list(build_fmus(force))
     yield from results
     fmus_changed = any(built for _, built in results)
-    try:
-        from .ssp import build_ssps
-    except ImportError:  # the SSP builder is optional until it exists
-        return
     yield from build_ssps(force=force or fmus_changed)
-    # fmus/ClosedLoop.fmu (container of the three FMUs, corrected scenario); stale when an FMU or the
-    # corrected scenario's parameters changed (sha256 of its inputs in the zip comment)
-    from .container import build_container
-
+    # fmus/ClosedLoop.fmu (container of the corrected system); stale when an FMU or the system changed
+    # (sha256 of its inputs in the zip comment)
     yield build_container(force=force)
 
 
@@ -88,7 +79,7 @@ def validate_paths(paths) -> list[str]:
     from .fmi.validate import validate_fmu
 
     if not paths:
-        paths = sorted(FMU_DIR.glob("*.fmu")) + sorted(SSP_DIR.glob("*.ssp"))
+        paths = sorted(layout.fmu_dir().glob("*.fmu")) + sorted(layout.ssp_dir().glob("*.ssp"))
         if not paths:
             return ["nothing to validate: run ftmanip build first"]
     findings = []
@@ -98,8 +89,6 @@ def validate_paths(paths) -> list[str]:
         elif p.suffix == ".fmu":
             findings += [f"{p}: {f}" for f in validate_fmu(p)]
         elif p.suffix == ".ssp":
-            from .ssp import validate_ssp
-
             findings += [f"{p}: {f}" for f in validate_ssp(p)]
         else:
             findings.append(f"{p}: not an .fmu or .ssp file")

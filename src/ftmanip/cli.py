@@ -77,7 +77,8 @@ def parser() -> argparse.ArgumentParser:
     r = _sub(subs, "reference", "run the closed loop in one process (no FMI)",
              "Run the closed loop in one process: the plant integrated over each step with the command "
              "held, the controller updated once per step. Writes a CSV with the co-simulation's column names.")
-    r.add_argument("--scenario", default="corrected", help="corrected (default) or paper")
+    r.add_argument("--scenario", default="corrected",
+                   help="the system of ftmanip.systems: corrected (default), paper, baseline or encoder")
     _run_options(r, "the scenario's", "results/reference.csv")
 
     pl = _sub(subs, "plot", "draw the paper-like figures from a results CSV",
@@ -89,8 +90,11 @@ def parser() -> argparse.ArgumentParser:
     st = _sub(subs, "study", "run a study of docs/paper-reproduction.md and print its table",
               "Run one study and print a Markdown table: convergence (Ta, Tc, Ttol of both scenarios), "
               "step (error versus step), ablation (each correction undone), joint1 (E3 limits), "
-              "energy (E1: energy drift in free motion), jacobi (robustness to a one-step command delay).")
-    st.add_argument("name", choices=("convergence", "step", "ablation", "joint1", "energy", "jacobi"))
+              "energy (E1: energy drift in free motion), jacobi (robustness to a one-step command delay), "
+              "controllers (finite-time against computed torque, nominal and under mismatch, friction, an encoder).")
+    from .studies import STUDIES
+
+    st.add_argument("name", choices=STUDIES)
 
     b = _sub(subs, "build", "build the FMUs and the SSPs",
              "Build fmus/*.fmu from the sources under fmus/ and pack ssp/*.ssp; skips what is up to date.")
@@ -151,9 +155,9 @@ def _print_summary(result):
 
 
 def cmd_reference(a):
-    from . import reference, scenarios
+    from . import reference, systems
 
-    sc = scenarios.get(a.scenario)
+    sc = systems.get(a.scenario)
     _outputs(a)
     try:
         result = reference.simulate(sc, a.stop_time, a.step, a.output_interval, progress=True, algorithm=a.algorithm)

@@ -3,9 +3,10 @@
 A container FMU built with fmu-manipulation-toolbox's ``FMUContainer`` API (see
 docs/notes/container.md and fmus/ClosedLoop/readme.md) holding the three FMUs of fmus/:
 
-* the 15 links are ``ftmanip.ssp.CONNECTIONS`` (the same table that writes the SSD);
-* every parameter of ``ftmanip.ssp.scenario_parameters(CORRECTED)`` is a start value of its
-  embedded FMU (set before initialisation);
+* the 15 links are the connections of ``ftmanip.systems.SYSTEMS["Manipulator_corrected"]`` (the
+  description that also writes the SSD);
+* every parameter of that system is a start value of its embedded FMU (set before
+  initialisation);
 * every Real output of every FMU is exposed as ``component.variable`` (the master's CSV columns);
 * :data:`EXPOSED_PARAMETERS` are also container parameters (settable by the host before
   initialisation, default = the scenario's value), plant.tau_ext[j] a container input;
@@ -26,7 +27,8 @@ import tempfile
 import zipfile
 from pathlib import Path
 
-from .build import DIGEST_PREFIX, FMU_DIR, stored_digest
+from . import layout
+from .layout import DIGEST_PREFIX, stored_digest
 from .files import atomic_path
 
 NAME = "ClosedLoop"
@@ -47,20 +49,21 @@ EXPOSED_INPUTS = tuple(("plant", f"tau_ext[{j}]") for j in (1, 2, 3))
 _FORMAT = 1  # bump when the container layout built here changes
 
 
+SYSTEM = "Manipulator_corrected"
+
+
 def container_path() -> Path:
-    return FMU_DIR / f"{NAME}.fmu"
+    return layout.fmu_dir() / f"{NAME}.fmu"
 
 
-def _scenario():
-    from .scenarios import CORRECTED
+def _system():
+    from .systems import SYSTEMS
 
-    return CORRECTED
+    return SYSTEMS[SYSTEM]
 
 
-def _fmu_files() -> dict[str, str]:
-    from .ssp import FMUS
-
-    return {comp: f"{fmu}.fmu" for comp, fmu in FMUS.items()}
+def _fmu_files(system) -> dict[str, str]:
+    return {comp: f"{fmu}.fmu" for comp, fmu in system.fmus().items()}
 
 
 def _value(v) -> str:
@@ -71,24 +74,23 @@ def _value(v) -> str:
     return repr(float(v))
 
 
-def _inputs_digest(scenario, fmu_dir: Path) -> str:
-    from .ssp import CONNECTIONS, scenario_parameters
-
+def _inputs_digest(system, fmu_dir: Path) -> str:
     h = hashlib.sha256()
-    settings = {"format": _FORMAT, "order": ORDER, "output_step": OUTPUT_STEP, "step": scenario.step,
-                "stop_time": scenario.stop_time, "connections": CONNECTIONS,
+    settings = {"format": _FORMAT, "order": ORDER, "output_step": OUTPUT_STEP, "step": system.step,
+                "stop_time": system.stop_time, "connections": [list(c) for c in system.connections],
                 "parameters": {c: {k: _value(v) for k, v in p.items()}
-                               for c, p in scenario_parameters(scenario).items()},
+                               for c, p in system.parameters().items()},
                 "exposed_parameters": EXPOSED_PARAMETERS, "exposed_inputs": EXPOSED_INPUTS}
     h.update(json.dumps(settings, sort_keys=True).encode())
-    for comp, f in sorted(_fmu_files().items()):
+    for comp, f in sorted(_fmu_files(system).items()):
         h.update(f"\0{comp}\0".encode() + hashlib.sha256((fmu_dir / f).read_bytes()).digest())
     return h.hexdigest()
 
 
-def container_is_current(path=None, fmu_dir=FMU_DIR) -> bool:
+def container_is_current(path=None, fmu_dir=None) -> bool:
     path = container_path() if path is None else Path(path)
-    return path.is_file() and stored_digest(path) == _inputs_digest(_scenario(), Path(fmu_dir))
+    fmu_dir = layout.fmu_dir() if fmu_dir is None else Path(fmu_dir)
+    return path.is_file() and stored_digest(path) == _inputs_digest(_system(), fmu_dir)
 
 
 def _output_names(fmu: Path) -> list[str]:
@@ -98,16 +100,17 @@ def _output_names(fmu: Path) -> list[str]:
     return [v.name for v in md.modelVariables if v.causality == "output" and v.type == "Real"]
 
 
-def make_container(dest, scenario=None, fmu_dir=FMU_DIR, order=ORDER, output_step=OUTPUT_STEP) -> Path:
-    """Build the container FMU at ``dest`` from the FMUs in ``fmu_dir`` (no staleness check)."""
+def make_container(dest, system=None, fmu_dir=None, order=ORDER, output_step=OUTPUT_STEP) -> Path:
+    """Build the container FMU at ``dest`` of ``system`` (a ftmanip.systems.SystemDescription with
+    the components of ORDER; default the corrected system) from the FMUs in ``fmu_dir`` (no
+    staleness check)."""
     from fmu_manipulation_toolbox.container import FMUContainer
 
-    from .ssp import CONNECTIONS, scenario_parameters
-
-    scenario = _scenario() if scenario is None else scenario
-    dest, fmu_dir = Path(dest), Path(fmu_dir)
-    files = _fmu_files()
-    params = scenario_parameters(scenario)
+    system = _system() if system is None else system
+    dest = Path(dest)
+    fmu_dir = layout.fmu_dir() if fmu_dir is None else Path(fmu_dir)
+    files = _fmu_files(system)
+    params = system.parameters()
     exposed = set(EXPOSED_PARAMETERS)
     with tempfile.TemporaryDirectory(prefix="ftmanip-container-") as tmp:
         work = Path(tmp)
@@ -116,7 +119,7 @@ def make_container(dest, scenario=None, fmu_dir=FMU_DIR, order=ORDER, output_ste
         c = FMUContainer(NAME, work, fmi_version=2)
         for comp in order:  # configuration order == sequential step order
             c.get_fmu(files[comp])
-        for a, va, b, vb in CONNECTIONS:
+        for a, va, b, vb in system.connections:
             c.add_link(files[a], va, files[b], vb)
         for comp in files:
             for v in _output_names(work / files[comp]):
@@ -133,20 +136,20 @@ def make_container(dest, scenario=None, fmu_dir=FMU_DIR, order=ORDER, output_ste
             c.add_input(f"{comp}.{v}", files[comp], v)
         c.add_implicit_rule(auto_input=False, auto_output=False, auto_link=False, auto_parameter=False,
                             auto_local=False)
-        c.start_time, c.stop_time = 0.0, float(scenario.stop_time)
+        c.start_time, c.stop_time = 0.0, float(system.stop_time)
         # the toolbox logs INFO lines and two expected warnings (the controller-plant loop is cut at
         # initialisation; the order is not its topological one, on purpose): keep errors only
         log = logging.getLogger("fmu_manipulation_toolbox")
         level = log.level
         log.setLevel(logging.ERROR)
         try:
-            c.make_fmu(f"{NAME}.fmu", step_size=float(scenario.step), sequential=True, mt=False)
+            c.make_fmu(f"{NAME}.fmu", step_size=float(system.step), sequential=True, mt=False)
         finally:
             log.setLevel(level)
         built = work / f"{NAME}.fmu"
         if output_step is not None:
             _set_output_step(built, output_step)
-        digest = _inputs_digest(scenario, fmu_dir)
+        digest = _inputs_digest(system, fmu_dir)
         _rezip(built, dest, DIGEST_PREFIX + digest.encode())
     return dest
 
@@ -174,7 +177,7 @@ def _rezip(src: Path, dest: Path, comment: bytes | None, replace: dict | None = 
         z.comment = old_comment if comment is None else comment
 
 
-def build_container(force: bool = False, fmu_dir=FMU_DIR):
+def build_container(force: bool = False, fmu_dir=None):
     """(path, built): fmus/ClosedLoop.fmu, rebuilt when missing or stale (or ``force``)."""
     path = container_path()
     if not force and container_is_current(path, fmu_dir):

@@ -20,12 +20,12 @@ Readings and corrections (see docs/paper-reproduction.md):
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 from .dynamics import ManipulatorModel, ManipulatorParams
 from .observers import (DisturbanceObserver, ImplicitDisturbanceObserver, ImplicitSuperTwistingObserver,
                         PaperVelocityObserver, SuperTwistingObserver, implicit_sgn_step, sgn)
-from .validation import choice, finite, nonnegative, open_unit, positive, vector3
+from .parameters import Parameters, param
 
 _copysign = math.copysign
 _sqrt = math.sqrt
@@ -34,8 +34,12 @@ VELOCITY_OBSERVERS = ("super-twisting", "paper")
 DISCRETIZATIONS = ("explicit", "implicit")
 
 
+_POSITIVE = dict(min=0.0, min_open=True)
+_UNIT_INTERVAL = dict(min=0.0, max=1.0, min_open=True, max_open=True)
+
+
 @dataclass(frozen=True)
-class ControllerParams:
+class ControllerParams(Parameters):
     """Parameters; defaults are the paper's Section V values where it gives them, with a working
     velocity observer (super-twisting, implicit Euler) instead of (14) (E2); the ``paper``
     scenario selects (14) and explicit Euler.
@@ -47,71 +51,60 @@ class ControllerParams:
     """
 
     # internal model (the plant's, eq (4))
-    m1: float = 1.0
-    m2: float = 1.0
-    m3: float = 1.0
-    l2: float = 0.2
-    l3: float = 0.2
-    g: float = 9.81
+    m1: float = param(1.0, unit="kg", min=0.0, min_open=True, description="internal model: mass of link 1", eq="(4)")
+    m2: float = param(1.0, unit="kg", min=0.0, min_open=True, description="internal model: mass of link 2", eq="(4)")
+    m3: float = param(1.0, unit="kg", min=0.0, min_open=True, description="internal model: mass of link 3", eq="(4)")
+    l2: float = param(0.2, unit="m", min=0.0, min_open=True, description="internal model: length of link 2", eq="(4)")
+    l3: float = param(0.2, unit="m", min=0.0, min_open=True, description="internal model: length of link 3", eq="(4)")
+    g: float = param(9.81, unit="m/s2", min=0.0, description="internal model: gravity", eq="(3)")
     # sliding surface and control law (11)-(12)
-    varpi_x: float = 0.5
-    epsilon: float = 5.0
-    varsigma: float = 2.0
+    varpi_x: float = param(0.5, **_UNIT_INTERVAL, description="exponent varpi_x", eq="(11)")
+    epsilon: float = param(5.0, unit="1/s", **_POSITIVE, description="gain epsilon of tau_s", eq="(12)")
+    varsigma: float = param(2.0, **_POSITIVE, description="gain varsigma of tau_s", eq="(12)")
     # disturbance observer (9)
-    c: float = 0.2
-    gamma: float = 15.0
-    k: float = 10.0
-    beta0: float = 5.0
-    beta1: float = 5.0
+    c: float = param(0.2, **_UNIT_INTERVAL, description="exponent c", eq="(9), (12)")
+    gamma: float = param(15.0, **_POSITIVE, description="gain gamma", eq="(9)")
+    k: float = param(10.0, unit="1/s", **_POSITIVE, description="gain K = diag(k)", eq="(9)")
+    beta0: float = param(5.0, unit="N", **_POSITIVE, description="bound beta0 >= ||tau_d||", eq="(2)")
+    beta1: float = param(5.0, unit="N/s", **_POSITIVE, description="bound beta1 >= ||d tau_d / dt||", eq="(2)")
     # velocity observer (14) / super-twisting
-    velocity_observer: str = "super-twisting"
-    sigma0: float = 1.5
-    sigma2: float = 1.5
-    sigma3: float = 1.5
-    xi: float = 0.8
-    kappa: float = 25.0
-    sto_L: tuple = (100.0, 1000.0, 2000.0)
+    velocity_observer: str = param("super-twisting", choices=VELOCITY_OBSERVERS,
+                                   description="velocity observer: super-twisting (Davila, Fridman, Levant 2005) "
+                                               "or (14) as printed (E2)")
+    sigma0: float = param(1.5, **_POSITIVE, description="sigma0", eq="(14)")
+    sigma2: float = param(1.5, **_POSITIVE, description="sigma2", eq="(14)")
+    sigma3: float = param(1.5, **_POSITIVE, description="sigma3", eq="(14)")
+    xi: float = param(0.8, **_UNIT_INTERVAL, description="exponent xi", eq="(14)")
+    kappa: float = param(25.0, **_POSITIVE, description="velocity bound kappa >= ||v||", eq="(13)")
+    sto_L: tuple = param((100.0, 1000.0, 2000.0), quantity="acceleration", **_POSITIVE,
+                         description="super-twisting bound L")
     # E4, E5 switches (paper: as printed)
-    per_joint_bounds: bool = False
-    filtered_tau_s: bool = False
-    delta_u_feedback: bool = True
-    filter_time: float = 0.01
-    discretization: str = "implicit"
+    per_joint_bounds: bool = param(False, description="switching bounds per joint instead of beta0 lambda_max(M^-1) (E4)")
+    filtered_tau_s: bool = param(False, description="use the filtered disturbance estimate in tau_s (E4)")
+    delta_u_feedback: bool = param(True, description="subtract the previous sample's u - tau as printed (E5)", eq="(12)")
+    filter_time: float = param(0.01, unit="s", **_POSITIVE, description="time constant of the disturbance-estimate filter")
+    discretization: str = param("implicit", choices=DISCRETIZATIONS,
+                                description="discretisation of the sliding-mode terms: explicit or implicit Euler (E4)")
     # start-up switch (16)
-    t_switch: float = 4.2
-    hold_kp: tuple = (300.0, 20.0, 20.0)
-    hold_kd: tuple = (60.0, 2.0, 1.0)
+    t_switch: float = param(4.2, unit="s", min=0.0, description="switch time Tc: c_tau before, (12) after", eq="(16)")
+    hold_kp: tuple = param((300.0, 20.0, 20.0), quantity="stiffness", min=0.0,
+                           description="c_tau: stiffness holding the joint at x(0)", eq="(16)")
+    hold_kd: tuple = param((60.0, 2.0, 1.0), quantity="damping", min=0.0,
+                           description="c_tau: damping on v_hat", eq="(16)")
     # saturation (7)/(17)
-    u_upper: tuple = (80.0, 80.0, 80.0)
-    u_lower: tuple = (60.0, 60.0, 60.0)
+    u_upper: tuple = param((80.0, 80.0, 80.0), quantity="force", min=0.0, description="upper actuator limit", eq="(7)")
+    u_lower: tuple = param((60.0, 60.0, 60.0), quantity="force", min=0.0,
+                           description="lower actuator limit: u >= -u_lower", eq="(7)")
     # initial observer states (Section V: x_hat(0) = 0, v_hat(0) = [5, -6, -3]); z(0) = e_v(0) + w(0)
-    x_hat0: tuple = (0.0, 0.0, 0.0)
-    v_hat0: tuple = (5.0, -6.0, -3.0)
-    omega0: tuple = (0.0, 0.0, 0.0)
-
-    def __post_init__(self):
-        ManipulatorParams(self.m1, self.m2, self.m3, self.l2, self.l3, self.g)
-        for name in ("varpi_x", "c", "xi"):
-            open_unit(name, getattr(self, name))
-        for name in ("epsilon", "varsigma", "gamma", "k", "beta0", "beta1", "sigma0", "sigma2",
-                     "sigma3", "kappa", "filter_time"):
-            positive(name, getattr(self, name))
-        nonnegative("t_switch", self.t_switch)
-        choice("velocity_observer", self.velocity_observer, VELOCITY_OBSERVERS)
-        choice("discretization", self.discretization, DISCRETIZATIONS)
-        for name, check in (("sto_L", positive), ("hold_kp", nonnegative), ("hold_kd", nonnegative),
-                            ("u_upper", nonnegative), ("u_lower", nonnegative), ("x_hat0", finite),
-                            ("v_hat0", finite), ("omega0", finite)):
-            object.__setattr__(self, name, vector3(name, getattr(self, name), check))
+    x_hat0: tuple = param((0.0, 0.0, 0.0), quantity="position", description="initial position estimate",
+                          eq="Section V")
+    v_hat0: tuple = param((5.0, -6.0, -3.0), quantity="velocity", description="initial velocity estimate",
+                          eq="Section V")
+    omega0: tuple = param((0.0, 0.0, 0.0), quantity="velocity", description="initial w = z - e_v", eq="(9)")
 
     @property
     def manipulator(self) -> ManipulatorParams:
         return ManipulatorParams(self.m1, self.m2, self.m3, self.l2, self.l3, self.g)
-
-    def replace(self, **changes) -> "ControllerParams":
-        values = {f.name: getattr(self, f.name) for f in fields(self)}
-        values.update(changes)
-        return ControllerParams(**values)
 
 
 def saturate(tau, u_upper, u_lower):
@@ -176,6 +169,11 @@ class FiniteTimeController:
         self.vobs.set_state(state["vobs"])
         self.dobs.set_state(state["dobs"])
         self._cache = None
+
+    @property
+    def sampled(self) -> bool:
+        """True between :meth:`output` and :meth:`advance`: the sample t_k is computed."""
+        return self._cache is not None
 
     @property
     def x_hat(self):

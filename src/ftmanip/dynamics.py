@@ -19,7 +19,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .validation import nonnegative, positive
+from .parameters import Parameters, param
 
 _sin = math.sin
 _cos = math.cos
@@ -27,21 +27,16 @@ _sqrt = math.sqrt
 
 
 @dataclass(frozen=True)
-class ManipulatorParams:
+class ManipulatorParams(Parameters):
     """Inertial parameters of Section V: m1 = m2 = m3 = 1 kg, l2 = l3 = 0.2 m; g is not given
     in the paper (9.81 m/s^2 used)."""
 
-    m1: float = 1.0
-    m2: float = 1.0
-    m3: float = 1.0
-    l2: float = 0.2
-    l3: float = 0.2
-    g: float = 9.81
-
-    def __post_init__(self):
-        for name in ("m1", "m2", "m3", "l2", "l3"):
-            positive(name, getattr(self, name))
-        nonnegative("g", self.g)
+    m1: float = param(1.0, unit="kg", min=0.0, min_open=True, description="mass of link 1", eq="(2)-(4)")
+    m2: float = param(1.0, unit="kg", min=0.0, min_open=True, description="mass of link 2", eq="(2)-(4)")
+    m3: float = param(1.0, unit="kg", min=0.0, min_open=True, description="mass of link 3", eq="(2)-(4)")
+    l2: float = param(0.2, unit="m", min=0.0, min_open=True, description="length of link 2", eq="(2)-(4)")
+    l3: float = param(0.2, unit="m", min=0.0, min_open=True, description="length of link 3", eq="(2)-(4)")
+    g: float = param(9.81, unit="m/s2", min=0.0, description="gravity along joint 1", eq="(3)")
 
 
 class ManipulatorModel:

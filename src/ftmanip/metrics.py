@@ -18,12 +18,15 @@ HOLD = 1.0
 
 
 def errors(result) -> dict:
-    """Per-sample (n, 3) error arrays: tracking, velocity observer, disturbance observer."""
-    return {
+    """Per-sample (n, 3) error arrays: tracking, velocity observer, disturbance observer (the
+    last only for a controller that estimates the disturbance)."""
+    out = {
         "tracking": np.abs(vector(result, "plant.x") - vector(result, "trajectory.xd")),
         "velocity": np.abs(vector(result, "controller.v_hat") - vector(result, "plant.v")),
-        "disturbance": np.abs(vector(result, "controller.taud_hat") - vector(result, "plant.tau_d")),
     }
+    if "controller.taud_hat[1]" in result.dtype.names:
+        out["disturbance"] = np.abs(vector(result, "controller.taud_hat") - vector(result, "plant.tau_d"))
+    return out
 
 
 def converged_time(t, err, threshold, hold=HOLD):
@@ -47,11 +50,11 @@ class Summary:
     Ttol: float | None
     tracking_max: list          # max |x - x_d| on [8.5, end] per joint
     velocity_max: list          # max |v_hat - v| on [5, end]
-    disturbance_mean: list      # mean |taud_hat - tau_d| on [2, end]
+    disturbance_mean: list | None  # mean |taud_hat - tau_d| on [2, end] (None: no estimate)
 
     def meets_targets(self) -> bool:
         return (max(self.tracking_max) <= 1e-2 and max(self.velocity_max) <= 0.5
-                and max(self.disturbance_mean) <= 1.0)
+                and (self.disturbance_mean is None or max(self.disturbance_mean) <= 1.0))
 
 
 def summarize(result) -> Summary:
@@ -59,14 +62,27 @@ def summarize(result) -> Summary:
     e = errors(result)
 
     def window(name, t0, op):
+        if name not in e:
+            return None
         m = t >= t0
         return [float(v) for v in op(e[name][m], axis=0)] if m.any() else [float("nan")] * 3
 
     return Summary(
-        Ta=converged_time(t, e["disturbance"], THRESHOLDS["Ta"]),
+        Ta=converged_time(t, e["disturbance"], THRESHOLDS["Ta"]) if "disturbance" in e else None,
         Tc=converged_time(t, e["velocity"], THRESHOLDS["Tc"]),
         Ttol=converged_time(t, e["tracking"], THRESHOLDS["Ttol"]),
         tracking_max=window("tracking", 8.5, np.max),
         velocity_max=window("velocity", 5.0, np.max),
         disturbance_mean=window("disturbance", 2.0, np.mean),
     )
+
+
+def command_stats(result, t0: float = 0.0) -> dict:
+    """Per joint, over t >= t0: peak |u|, RMS u, and the total variation of u per second
+    (sum |u_{k+1} - u_k| / duration, a chattering measure: large when u switches)."""
+    t = result["time"]
+    m = t >= t0
+    u = vector(result, "controller.u")[m]
+    duration = float(t[m][-1] - t[m][0]) if m.sum() > 1 else float("nan")
+    return {"peak": np.abs(u).max(axis=0).tolist(), "rms": np.sqrt((u ** 2).mean(axis=0)).tolist(),
+            "tv_per_s": (np.abs(np.diff(u, axis=0)).sum(axis=0) / duration).tolist()}

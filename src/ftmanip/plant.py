@@ -13,28 +13,22 @@ import math
 from dataclasses import dataclass, field
 
 from .dynamics import ManipulatorModel, ManipulatorParams
-from .validation import finite, nonnegative, positive, vector3
+from .parameters import Parameters, param
 
 _sin = math.sin
 _cos = math.cos
 
 
 @dataclass(frozen=True)
-class DisturbanceParams:
+class DisturbanceParams(Parameters):
     """tau_d(t, x) = (dist_offset + dist_amp sin(dist_freq t)) [1, 1, 1] + dist_pos_gain x.
 
     Section V uses (1 + sin t)[1, 1, 1] + 0.2 x(t)."""
 
-    dist_offset: float = 1.0
-    dist_amp: float = 1.0
-    dist_freq: float = 1.0
-    dist_pos_gain: float = 0.2
-
-    def __post_init__(self):
-        finite("dist_offset", self.dist_offset)
-        nonnegative("dist_amp", self.dist_amp)
-        nonnegative("dist_freq", self.dist_freq)
-        finite("dist_pos_gain", self.dist_pos_gain)
+    dist_offset: float = param(1.0, description="disturbance offset (N or N.m)", eq="Section V")
+    dist_amp: float = param(1.0, min=0.0, description="disturbance amplitude (N or N.m)", eq="Section V")
+    dist_freq: float = param(1.0, unit="rad/s", min=0.0, description="disturbance frequency", eq="Section V")
+    dist_pos_gain: float = param(0.2, description="disturbance gain on x (N/m or N.m/rad)", eq="Section V")
 
     def __call__(self, t, x):
         base = self.dist_offset + self.dist_amp * _sin(self.dist_freq * t)
@@ -43,27 +37,40 @@ class DisturbanceParams:
 
 
 @dataclass(frozen=True)
-class PlantParams:
+class PlantParams(Parameters):
     """Everything the plant needs.  x0, v0: Section V, x(0) = [-pi/3, -pi, pi/3], v(0) = 0.
-    ``max_step``: upper bound of the internal RK4 sub-step (s)."""
+
+    Friction, which the paper's robustness claim includes but its model (1) does not: per joint
+    F = friction_viscous v + friction_coulomb tanh(v / friction_velocity), opposing the motion.
+    tanh regularises the Coulomb sign so the right-hand side stays smooth for RK4; below
+    friction_velocity the Coulomb part acts as extra viscous damping friction_coulomb /
+    friction_velocity.  Its stiffness is bounded (see :attr:`Plant.substep`), so the sub-step is
+    shortened where friction would make RK4 unstable.  Zero friction (the default) leaves the
+    plant exactly as in the paper."""
 
     manipulator: ManipulatorParams = field(default_factory=ManipulatorParams)
     disturbance: DisturbanceParams = field(default_factory=DisturbanceParams)
-    x0: tuple = (-math.pi / 3, -math.pi, math.pi / 3)
-    v0: tuple = (0.0, 0.0, 0.0)
-    max_step: float = 1e-4
+    x0: tuple = param((-math.pi / 3, -math.pi, math.pi / 3), quantity="position",
+                      description="initial position", eq="Section V")
+    v0: tuple = param((0.0, 0.0, 0.0), quantity="velocity", description="initial velocity", eq="Section V")
+    friction_viscous: tuple = param((0.0, 0.0, 0.0), quantity="damping", min=0.0,
+                                    description="viscous friction coefficient (not in the paper)")
+    friction_coulomb: tuple = param((0.0, 0.0, 0.0), quantity="force", min=0.0,
+                                    description="Coulomb friction force or torque (not in the paper)")
+    friction_velocity: tuple = param((1e-3, 1e-3, 1e-3), quantity="velocity", min=0.0, min_open=True,
+                                     description="velocity scale of the tanh regularisation of the Coulomb friction")
+    max_step: float = param(1e-4, unit="s", min=0.0, min_open=True, description="upper bound of the internal RK4 sub-step")
 
-    def __post_init__(self):
-        object.__setattr__(self, "x0", vector3("x0", self.x0))
-        object.__setattr__(self, "v0", vector3("v0", self.v0))
-        positive("max_step", self.max_step)
+    @property
+    def has_friction(self) -> bool:
+        return any(self.friction_viscous) or any(self.friction_coulomb)
 
 
 class Plant:
     """State y = [x1, x2, x3, v1, v2, v3]; :meth:`step` advances it over [t, t + h] with the
     command ``u`` and the extra external disturbance ``tau_ext`` held."""
 
-    __slots__ = ("params", "model", "dist", "t", "y", "_k", "_c32", "_w", "_m11", "_a")
+    __slots__ = ("params", "model", "dist", "t", "y", "substep", "_k", "_c32", "_w", "_m11", "_a", "_rhs_used")
 
     def __init__(self, params: PlantParams | None = None, c32_as_printed: bool = False):
         self.params = params or PlantParams()
@@ -75,7 +82,26 @@ class Plant:
         self._w = m.weight
         self._m11 = m.m11
         self._a = m.a
+        self.substep = self.params.max_step
+        self._rhs_used = self._rhs
+        if self.params.has_friction:
+            self.substep = min(self.substep, self._friction_substep())
+            self._rhs_used = self._rhs_friction
         self.reset()
+
+    def _friction_substep(self) -> float:
+        """A sub-step short enough for RK4 with friction: h lambda <= 1 (RK4 is stable up to 2.78)
+        for the stiffest friction mode, lambda = lambda_max(M^-1) max_j (f_v + f_c / v_s)."""
+        p = self.params
+        stiff = max(fv + fc / vs for fv, fc, vs in zip(p.friction_viscous, p.friction_coulomb, p.friction_velocity))
+        lam = max(self.model.lambda_max_inv_mass(math.pi * i / 360) for i in range(361))  # M depends on cos x3
+        return 1.0 / (lam * stiff)
+
+    def friction(self, v):
+        """The friction force or torque on each joint at velocity ``v`` (opposing it)."""
+        p = self.params
+        return [fv * w + fc * math.tanh(w / vs)
+                for fv, fc, vs, w in zip(p.friction_viscous, p.friction_coulomb, p.friction_velocity, v)]
 
     def reset(self):
         self.t = 0.0
@@ -115,15 +141,21 @@ class Plant:
         det = m22 * m33 - m23 * m23
         return (v1, v2, v3, r1 / self._m11, (m33 * r2 - m23 * r3) / det, (m22 * r3 - m23 * r2) / det)
 
+    def _rhs_friction(self, t, y, u1, u2, u3):
+        """dy/dt with friction: the friction force acts like a command against the motion."""
+        f1, f2, f3 = self.friction(y[3:6])
+        return self._rhs(t, y, u1 - f1, u2 - f2, u3 - f3)
+
     def step(self, t, h, u, tau_ext=(0.0, 0.0, 0.0)):
-        """Advance from t to t + h (RK4, ceil(h / max_step) equal sub-steps).  The caller's t is
-        used (not an accumulated one) so that every master sees the same disturbance times."""
-        n = max(1, math.ceil(h / self.params.max_step - 1e-9))
+        """Advance from t to t + h (RK4, ceil(h / substep) equal sub-steps; substep = max_step
+        without friction).  The caller's t is used (not an accumulated one) so that every master
+        sees the same disturbance times."""
+        n = max(1, math.ceil(h / self.substep - 1e-9))
         dt = h / n
         u1 = u[0] - tau_ext[0]  # tau_ext adds to tau_d of (1)
         u2 = u[1] - tau_ext[1]
         u3 = u[2] - tau_ext[2]
-        rhs = self._rhs
+        rhs = self._rhs_used
         y = self.y
         t0 = t
         half = 0.5 * dt

@@ -66,7 +66,7 @@ def plot_results(csv_or_result, out_dir, prefix: str = "", limits: dict | None =
     """Write fig3_velocity, fig4_disturbance, fig5_tracking, tracking_error and commands PNGs.
 
     ``csv_or_result``: a results CSV path or a structured array with a ``time`` field and the
-    columns of ``ftmanip.results.COLUMNS``. ``limits``: optional ``{'u_upper': [3], 'u_lower': [3]}``
+    columns of ``ftmanip.reference.columns(CORRECTED)``. ``limits``: optional ``{'u_upper': [3], 'u_lower': [3]}``
     (magnitudes), drawn as dashed lines at +u_upper and -u_lower on the command figure.
     Returns the written paths.
     """
@@ -79,7 +79,8 @@ def plot_results(csv_or_result, out_dir, prefix: str = "", limits: dict | None =
     t = np.asarray(res["time"], dtype=float)
     V = lambda name: vector(res, name)  # noqa: E731
     x, xd, v, v_hat = V("plant.x"), V("trajectory.xd"), V("plant.v"), V("controller.v_hat")
-    tau_d, taud_hat, u, tau = V("plant.tau_d"), V("controller.taud_hat"), V("controller.u"), V("controller.tau")
+    tau_d, u, tau = V("plant.tau_d"), V("controller.u"), V("controller.tau")
+    has_estimate = "controller.taud_hat[1]" in res.dtype.names  # the baseline controller has none
 
     est = {"color": "C1", "ls": "--"}   # estimates / references: dashed orange
     true = {"color": "C0"}
@@ -100,7 +101,8 @@ def plot_results(csv_or_result, out_dir, prefix: str = "", limits: dict | None =
             (r"$|\hat v - v|$", "vel", [(_abs_log(v_hat - v), None, true)], True),
         ]),
         "fig4_disturbance": ("Disturbance estimation (Fig. 4)", [
-            ("disturbance", "force", [(tau_d, r"$\tau_d$", true), (taud_hat, r"$\hat\tau_d$", est)], False),
+            ("disturbance", "force", [(tau_d, r"$\tau_d$", true)]
+             + ([(V("controller.taud_hat"), r"$\hat\tau_d$", est)] if has_estimate else []), False),
         ]),
         "fig5_tracking": ("Trajectory tracking (Fig. 5)", [
             ("position", "pos", [(x, "$x$", true), (xd, "$x_d$", est)], False),

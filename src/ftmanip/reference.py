@@ -1,4 +1,5 @@
-"""Reference closed-loop simulation in one process, with no FMI in between.
+"""Reference closed-loop simulation of a system of ftmanip.systems in one process, with no FMI in
+between.
 
 At every t_k = k h: the controller reads x(t_k) and the reference at t_k and returns u_k
 (:meth:`FiniteTimeController.output`); the plant is integrated over [t_k, t_k + h] with u_k held;
@@ -12,10 +13,13 @@ import math
 import sys
 import time
 
+from .baseline import ComputedTorqueController
 from .controller import FiniteTimeController
+from .encoder import Encoder
 from .plant import Plant
-from .results import COLUMNS, Recorder
+from .results import Recorder
 from .scenarios import Scenario
+from .systems import SystemDescription, closed_loop
 from .trajectory import Trajectory
 from .validation import check_recording, positive, sampling
 
@@ -57,23 +61,72 @@ class Diverged(ArithmeticError):
         self.result = result
 
 
-def simulate(scenario: Scenario, stop_time: float | None = None, step: float | None = None,
+# the Python model of each FMU the loop knows, and (for controllers) the outputs it records
+CONTROLLERS = {
+    "FiniteTimeController": (FiniteTimeController, ("u", "tau", "x_hat", "v_hat", "taud_hat", "s", "omega")),
+    "ComputedTorqueController": (ComputedTorqueController, ("u", "tau", "x_hat", "v_hat")),
+}
+PLANT_OUTPUTS = ("x", "v", "tau_d")
+TRAJECTORY_OUTPUTS = ("xd", "vd", "ad")
+SENSOR_OUTPUTS = ("y",)
+
+
+def _system(system) -> SystemDescription:
+    return closed_loop(system) if isinstance(system, Scenario) else system
+
+
+def signals(system) -> tuple:
+    """(component, vector output) recorded by :func:`simulate` for ``system`` (a SystemDescription or
+    a Scenario), in component order; each is a 3-vector, columns ``component.variable[j]``."""
+    system = _system(system)
+    out = []
+    for c in system.components:
+        if c.fmu == "Manipulator3DOF":
+            out += [(c.name, v) for v in PLANT_OUTPUTS]
+        elif c.fmu == "ReferenceTrajectory":
+            out += [(c.name, v) for v in TRAJECTORY_OUTPUTS]
+        elif c.fmu == "Encoder":
+            out += [(c.name, v) for v in SENSOR_OUTPUTS]
+        elif c.fmu in CONTROLLERS:
+            out += [(c.name, v) for v in CONTROLLERS[c.fmu][1]]
+        else:
+            raise ValueError(f"component {c.name!r}: the reference loop has no model of {c.fmu}")
+    return tuple(out)
+
+
+def columns(system) -> tuple:
+    return tuple(f"{c}.{v}[{j}]" for c, v in signals(system) for j in (1, 2, 3))
+
+
+def simulate(system, stop_time: float | None = None, step: float | None = None,
              output_interval: float | None = None, progress: bool = False, c32_as_printed: bool = False,
              algorithm: str = "gauss-seidel"):
-    """Run the closed loop; returns a structured array with ``time`` and results.COLUMNS.
+    """Run the closed loop of ``system`` (a ftmanip.systems.SystemDescription, or a Scenario for
+    its closed loop with the finite-time controller); returns a structured array with ``time``
+    and :func:`columns`.
 
+    The components are the system's: the plant, the trajectory, the controller (finite-time or
+    computed torque) and, if the system has one, the encoder between plant.x and controller.x.
     ``algorithm="jacobi"`` reproduces a Jacobi master: the plant gets the command the controller
     computed from the previous step's inputs (the FMU start values, zero, at t = 0).
     Raises :class:`Diverged` (carrying the rows so far) if a state becomes non-finite."""
-    stop_time = scenario.stop_time if stop_time is None else positive("stop_time", stop_time)
-    h = scenario.step if step is None else positive("step", step)
+    system = _system(system)
+    comps = {c.fmu: c for c in system.components}
+    law = next((c for c in system.components if c.fmu in CONTROLLERS), None)
+    if "Manipulator3DOF" not in comps or "ReferenceTrajectory" not in comps or law is None:
+        raise ValueError(f"{system.name}: the reference loop needs a plant, a trajectory and a controller")
+    stop_time = system.stop_time if stop_time is None else positive("stop_time", stop_time)
+    h = system.step if step is None else positive("step", step)
     n_steps, every = sampling(stop_time, h, output_interval)
-    check_recording(n_steps // every + 1, len(COLUMNS))
-
-    plant = Plant(scenario.plant, c32_as_printed=c32_as_printed)
-    ctrl = FiniteTimeController(scenario.controller)
-    traj = Trajectory(scenario.trajectory)
-    rec = Recorder(n_steps // every + 1)
+    cols = columns(system)
+    check_recording(n_steps // every + 1, len(cols))
+    plant = Plant(comps["Manipulator3DOF"].params, c32_as_printed=c32_as_printed)
+    ctrl = CONTROLLERS[law.fmu][0](law.params)
+    ctrl_outputs = CONTROLLERS[law.fmu][1]
+    traj = Trajectory(comps["ReferenceTrajectory"].params)
+    sensor = Encoder(comps["Encoder"].params) if "Encoder" in comps else None
+    order = [c.fmu for c in system.components]
+    rec = Recorder(n_steps // every + 1, cols)
     bar = Progress(stop_time, enabled=progress)
     zero = (0.0, 0.0, 0.0)
     jacobi = algorithm == "jacobi"
@@ -88,20 +141,24 @@ def simulate(scenario: Scenario, stop_time: float | None = None, step: float | N
             # same float so that the co-simulation reproduces this loop bit for bit
             tf = t if k == 0 else (k - 1) * h + h
             x = plant.y[0:3]
+            xm = x if sensor is None else sensor.output(x)
             xd, vd, ad = traj.evaluate(tf)
-            u = ctrl.output(tf, *held) if jacobi else ctrl.output(tf, x, xd, vd, ad)
+            u = ctrl.output(tf, *held) if jacobi else ctrl.output(tf, xm, xd, vd, ad)
             if k % every == 0:
-                rec.record(t, x + plant.y[3:6] + plant.tau_d(tf) + xd + vd + ad + u + ctrl.tau
-                           + ctrl.x_hat + ctrl.v_hat + ctrl.taud_hat + ctrl.s + ctrl.omega)
+                parts = {"Manipulator3DOF": x + plant.y[3:6] + plant.tau_d(tf), "ReferenceTrajectory": xd + vd + ad,
+                         "Encoder": xm, law.fmu: [q for name in ctrl_outputs for q in getattr(ctrl, name)]}
+                rec.record(t, [q for fmu in order for q in parts[fmu]])
                 bar(t)
             if k == n_steps:
                 break
             if jacobi:
-                held = [x, xd, vd, ad]
+                held = [xm, xd, vd, ad]
                 u = list(u)
-                ctrl.output(tf, x, xd, vd, ad)  # what the controller steps with
+                ctrl.output(tf, xm, xd, vd, ad)  # what the controller steps with
             plant.step(t, h, u, zero)
             ctrl.advance(h)
+            if sensor is not None:
+                sensor.advance(h)
             if not math.isfinite(sum(plant.y)):
                 raise FloatingPointError("the plant state became non-finite")
     except (ArithmeticError, ValueError) as exc:  # OverflowError, FloatingPointError, math domain

@@ -1,27 +1,17 @@
-"""Result columns shared by ``ftmanip reference`` and ``ftmanip run``, and their recorder.
+"""Results: the recorder shared by ``ftmanip reference`` and ``ftmanip run``, and CSV files.
 
-A row at time t holds every signal at t; ``controller.u`` is the command applied from t on.
+A row at time t holds every signal at t, in columns ``component.variable[j]``; ``controller.u``
+is the command applied from t on.  Which signals a system records: ``ftmanip.reference.columns``.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-# (component, variable) per signal; each is a 3-vector, columns "component.variable[j]"
-SIGNALS = (
-    ("plant", "x"), ("plant", "v"), ("plant", "tau_d"),
-    ("trajectory", "xd"), ("trajectory", "vd"), ("trajectory", "ad"),
-    ("controller", "u"), ("controller", "tau"), ("controller", "x_hat"), ("controller", "v_hat"),
-    ("controller", "taud_hat"), ("controller", "s"), ("controller", "omega"),
-)
-
-COLUMNS = tuple(f"{c}.{v}[{j}]" for c, v in SIGNALS for j in (1, 2, 3))
-
-
 class Recorder:
     """Preallocated rows, written once at the end (fmpy's CSV writer)."""
 
-    def __init__(self, n_rows: int, columns=COLUMNS):
+    def __init__(self, n_rows: int, columns):
         self.columns = tuple(columns)
         self.data = np.empty((n_rows, 1 + len(self.columns)))
         self.n = 0

@@ -1,14 +1,14 @@
-"""The SSP 1.0 system of the closed loop (trajectory -> controller <-> plant), one per scenario.
+"""The SSP 1.0 systems of ftmanip.systems, one archive each.
 
 Layout (sources committed, archives built by ``ftmanip build``, not committed)::
 
-    ssp/Manipulator_<scenario>/SystemStructure.ssd
-    ssp/Manipulator_<scenario>/resources/{plant,controller,trajectory}.ssv
-    ssp/Manipulator_<scenario>.ssp      zip: the above + resources/<Name>.fmu from fmus/
+    ssp/<System>/SystemStructure.ssd
+    ssp/<System>/resources/<component>.ssv
+    ssp/<System>.ssp      zip: the above + resources/<FMU>.fmu from fmus/
 
-The sources are generated from ftmanip.scenarios (the one source of truth) by :func:`write_sources`
-(``python -m ftmanip.ssp``); :func:`build_ssps` refuses to pack stale sources and rebuilds an archive
-when the sha256 of its inputs (stored in the zip comment) changes.
+The sources are generated from ftmanip.systems (the one description of each system) by
+:func:`write_sources` (``python -m ftmanip.ssp``); :func:`build_ssps` refuses to pack stale sources
+and rebuilds an archive when the sha256 of its inputs (stored in the zip comment) changes.
 
 Conventions that the masters (libcosim, ecos, fmpy, ftmanip.master) need: the literal prefixes
 ssd/ssc/ssv/osp; the step in the OSP FixedStepAlgorithm annotation; every SSV named ``default``;
@@ -17,7 +17,6 @@ only connected connectors declared; no system-level connectors.
 
 from __future__ import annotations
 
-import dataclasses
 import hashlib
 import posixpath
 import tempfile
@@ -26,18 +25,12 @@ from functools import lru_cache
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
-from .build import DIGEST_PREFIX, FMU_DIR, SSP_DIR, stored_digest
+from . import layout
 from .files import atomic_path
-from .controller import DISCRETIZATIONS, VELOCITY_OBSERVERS
-from .scenarios import SCENARIOS
+from .layout import DIGEST_PREFIX, stored_digest
+from .systems import SYSTEMS
 
 SSD = "SystemStructure.ssd"
-FMUS = {"plant": "Manipulator3DOF", "controller": "FiniteTimeController", "trajectory": "ReferenceTrajectory"}
-CHOICES = {"velocity_observer": VELOCITY_OBSERVERS, "discretization": DISCRETIZATIONS}
-# (start component, variable, end component) for j = 1..3, same variable name on both ends
-WIRING = [("trajectory", "xd", "controller"), ("trajectory", "vd", "controller"),
-          ("trajectory", "ad", "controller"), ("plant", "x", "controller"), ("controller", "u", "plant")]
-CONNECTIONS = [(a, f"{v}[{j}]", b, f"{v}[{j}]") for a, v, b in WIRING for j in (1, 2, 3)]
 
 NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
       "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
@@ -45,38 +38,7 @@ NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
       "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations"}
 
 
-# --- parameters --------------------------------------------------------------------------------
-
-def _flatten(params) -> dict:
-    """Dataclass fields -> FMU variable names: nested dataclasses inline, vectors -> name[1..3],
-    choices -> Integer index, bool -> Boolean, anything else -> Real."""
-    out = {}
-    for f in dataclasses.fields(params):
-        v = getattr(params, f.name)
-        if dataclasses.is_dataclass(v):
-            out.update(_flatten(v))
-        elif isinstance(v, (tuple, list)):
-            out.update({f"{f.name}[{j}]": float(x) for j, x in enumerate(v, 1)})
-        elif f.name in CHOICES:
-            out[f.name] = CHOICES[f.name].index(v)
-        elif isinstance(v, bool):
-            out[f.name] = v
-        else:
-            out[f.name] = float(v)
-    return out
-
-
-def scenario_parameters(scenario) -> dict[str, dict[str, object]]:
-    """{component: {FMU variable: value}}: every parameter of the three FMUs for ``scenario``."""
-    return {"plant": _flatten(scenario.plant), "controller": _flatten(scenario.controller),
-            "trajectory": _flatten(scenario.trajectory)}
-
-
 # --- sources -----------------------------------------------------------------------------------
-
-def ssp_name(scenario) -> str:
-    return f"Manipulator_{scenario.name}"
-
 
 def _ssv(params: dict) -> str:
     def value(v):
@@ -92,80 +54,83 @@ def _ssv(params: dict) -> str:
             f"  <ssv:Parameters>\n{rows}  </ssv:Parameters>\n</ssv:ParameterSet>\n")
 
 
-def _ssd(scenario) -> str:
-    kinds = {}  # component -> [(connector, kind)], in connection order
-    for a, ca, b, cb in CONNECTIONS:
-        kinds.setdefault(a, []).append((ca, "output"))
-        kinds.setdefault(b, []).append((cb, "input"))
+def _ssd(system) -> str:
+    kinds = {c.name: [] for c in system.components}  # component -> [(connector, kind)]
+    for a, ca, b, cb in system.connections:
+        kinds[a].append((ca, "output"))
+        kinds[b].append((cb, "input"))
     comps = ""
-    for comp, fmu in FMUS.items():
+    for comp in system.components:
         conns = "".join(f'          <ssd:Connector name={quoteattr(n)} kind="{k}"><ssc:Real/></ssd:Connector>\n'
-                        for n, k in sorted(kinds[comp], key=lambda nk: (nk[1], nk[0])))
-        comps += (f'      <ssd:Component name="{comp}" source="resources/{fmu}.fmu" type="application/x-fmu-sharedlibrary">\n'
+                        for n, k in sorted(kinds[comp.name], key=lambda nk: (nk[1], nk[0])))
+        comps += (f'      <ssd:Component name="{comp.name}" source="resources/{comp.fmu}.fmu" '
+                  'type="application/x-fmu-sharedlibrary">\n'
                   f"        <ssd:Connectors>\n{conns}        </ssd:Connectors>\n"
-                  f'        <ssd:ParameterBindings>\n          <ssd:ParameterBinding source="resources/{comp}.ssv"/>\n'
+                  f'        <ssd:ParameterBindings>\n          <ssd:ParameterBinding source="resources/{comp.name}.ssv"/>\n'
                   f"        </ssd:ParameterBindings>\n      </ssd:Component>\n")
     cons = "".join(f'      <ssd:Connection startElement="{a}" startConnector={quoteattr(ca)} '
-                   f'endElement="{b}" endConnector={quoteattr(cb)}/>\n' for a, ca, b, cb in CONNECTIONS)
+                   f'endElement="{b}" endConnector={quoteattr(cb)}/>\n' for a, ca, b, cb in system.connections)
     xmlns = "".join(f'\n    xmlns:{p}="{u}"' for p, u in NS.items())
     return ('<?xml version="1.0" encoding="UTF-8"?>\n'
-            f'<ssd:SystemStructureDescription version="1.0" name="{ssp_name(scenario)}"{xmlns}>\n'
-            f'  <ssd:System name="Manipulator" description={quoteattr(_description(scenario))}>\n'
+            f'<ssd:SystemStructureDescription version="1.0" name="{system.name}"{xmlns}>\n'
+            f'  <ssd:System name="Manipulator" description={quoteattr(system.description)}>\n'
             f"    <ssd:Elements>\n{comps}    </ssd:Elements>\n"
             f"    <ssd:Connections>\n{cons}    </ssd:Connections>\n  </ssd:System>\n"
-            f'  <ssd:DefaultExperiment startTime="0.0" stopTime="{float(scenario.stop_time)!r}">\n'
+            f'  <ssd:DefaultExperiment startTime="0.0" stopTime="{float(system.stop_time)!r}">\n'
             '    <ssd:Annotations>\n      <ssc:Annotation type="com.opensimulationplatform">\n'
-            f'        <osp:Algorithm><osp:FixedStepAlgorithm baseStepSize="{float(scenario.step)!r}"/></osp:Algorithm>\n'
+            f'        <osp:Algorithm><osp:FixedStepAlgorithm baseStepSize="{float(system.step)!r}"/></osp:Algorithm>\n'
             "      </ssc:Annotation>\n    </ssd:Annotations>\n  </ssd:DefaultExperiment>\n"
             "</ssd:SystemStructureDescription>\n")
-
-
-def _description(scenario) -> str:
-    return (f"3-DOF P-R-R manipulator with the finite-time sliding-mode controller (Chen et al. 2018), "
-            f"scenario {scenario.name!r} of ftmanip.scenarios (generated by ftmanip.ssp.write_sources)")
 
 
 def sources() -> dict[str, bytes]:
     """{path relative to ssp/: content} of every committed source, generated now."""
     out = {}
-    for sc in SCENARIOS.values():
-        d = ssp_name(sc)
-        out[f"{d}/{SSD}"] = _ssd(sc).encode()
-        for comp, params in scenario_parameters(sc).items():
-            out[f"{d}/resources/{comp}.ssv"] = _ssv(params).encode()
+    for system in SYSTEMS.values():
+        out[f"{system.name}/{SSD}"] = _ssd(system).encode()
+        for comp, params in system.parameters().items():
+            out[f"{system.name}/resources/{comp}.ssv"] = _ssv(params).encode()
     return out
 
 
-def write_sources(dest=SSP_DIR) -> list[Path]:
+def write_sources(dest=None) -> list[Path]:
     """Write the SSD/SSV sources under ``dest`` (default: the checkout's ssp/); returns the paths."""
+    dest = layout.ssp_dir() if dest is None else Path(dest)
     paths = []
     for rel, data in sources().items():
-        p = Path(dest) / rel
+        p = dest / rel
         p.parent.mkdir(parents=True, exist_ok=True)
         p.write_bytes(data)
         paths.append(p)
     return paths
 
 
+def ssp_path(system) -> Path:
+    """The built archive of a system (a SystemDescription or its name)."""
+    return layout.ssp_dir() / f"{getattr(system, 'name', system)}.ssp"
+
+
 # --- archives ----------------------------------------------------------------------------------
 
 def build_ssps(force: bool = False):
-    """Yield (path, built) for ssp/Manipulator_<scenario>.ssp; rebuilds when the SSD, an SSV or an
-    FMU changed (sha256 of all inputs kept in the zip comment)."""
+    """Yield (path, built) for ssp/<System>.ssp of every system; rebuilds when the SSD, an SSV or
+    an FMU changed (sha256 of all inputs kept in the zip comment)."""
+    ssp_dir, fmu_dir = layout.ssp_dir(), layout.fmu_dir()
     stale = [rel for rel, data in sources().items()
-             if not (SSP_DIR / rel).is_file() or (SSP_DIR / rel).read_bytes() != data]
+             if not (ssp_dir / rel).is_file() or (ssp_dir / rel).read_bytes() != data]
     if stale:
-        raise ValueError(f"ssp sources are stale (differ from ftmanip.scenarios): {', '.join(stale)}; "
+        raise ValueError(f"ssp sources are stale (differ from ftmanip.systems): {', '.join(stale)}; "
                          "regenerate them with: python -m ftmanip.ssp")
-    for sc in SCENARIOS.values():
-        src = SSP_DIR / ssp_name(sc)
-        members = {SSD: src / SSD, **{f"resources/{c}.ssv": src / "resources" / f"{c}.ssv" for c in FMUS},
-                   **{f"resources/{f}.fmu": FMU_DIR / f"{f}.fmu" for f in FMUS.values()}}
+    for system in SYSTEMS.values():
+        src = ssp_dir / system.name
+        members = {SSD: src / SSD, **{f"resources/{c.name}.ssv": src / "resources" / f"{c.name}.ssv"
+                                      for c in system.components},
+                   **{f"resources/{c.fmu}.fmu": fmu_dir / f"{c.fmu}.fmu" for c in system.components}}
         data = {arc: p.read_bytes() for arc, p in members.items()}
         h = hashlib.sha256()
         for arc, b in data.items():
             h.update(arc.encode() + b"\0" + hashlib.sha256(b).digest())
-        out = SSP_DIR / f"{ssp_name(sc)}.ssp"
+        out = ssp_dir / f"{system.name}.ssp"
         if not force and stored_digest(out) == h.hexdigest():
             yield out, False
             continue

@@ -124,6 +124,37 @@ def convergence_table():
     return out
 
 
+# a moderate friction level for this arm (not from the paper, which gives none): linear guide of
+# joint 1 2 N + 2 N.s/m, revolute joints 0.1 N.m + 0.02 N.m.s/rad
+FRICTION = dict(friction_coulomb=(2.0, 0.1, 0.1), friction_viscous=(2.0, 0.02, 0.02))
+
+
+def controller_cases():
+    """(case, finite-time system, computed-torque system): the same plant, reference and
+    disturbance under both controllers, nominal and under robustness factors."""
+    from .systems import ENCODER, SYSTEMS, Component, with_params, with_sensor
+
+    ftc, ct = SYSTEMS["Manipulator_corrected"], SYSTEMS["Manipulator_baseline"]
+    heavier = {"manipulator": {f"m{j}": 1.1 for j in (1, 2, 3)}}
+    encoder = Component("encoder", "Encoder", ENCODER)
+    return [
+        ("nominal", ftc, ct),
+        ("plant masses +10%", with_params(ftc, "plant", **heavier), with_params(ct, "plant", **heavier)),
+        ("friction (studies.FRICTION)", with_params(ftc, "plant", **FRICTION), with_params(ct, "plant", **FRICTION)),
+        ("encoder 2^18 counts/rev, 1 um", with_sensor(ftc, encoder), with_sensor(ct, encoder)),
+    ]
+
+
+def controllers():
+    """Rows (case, controller, summary, command stats on [0.25, 10] or None, diverged at)."""
+    rows = []
+    for case, *systems in controller_cases():
+        for label, system in zip(("finite-time (corrected)", "computed torque"), systems):
+            r, s, t_div, _ = run(system)
+            rows.append((case, label, s, metrics.command_stats(r, 0.25) if t_div is None else None, t_div))
+    return rows
+
+
 def _fmt(v, spec=".2e"):
     return "-" if v is None or (isinstance(v, float) and math.isnan(v)) else format(v, spec)
 
@@ -182,7 +213,18 @@ def markdown(name: str) -> str:
         lines += [f"| {m:+.1f} | {up:.2f} | {low:.2f} | {_fmt(e)} | {'met' if ok else 'missed'} |"
                   for m, up, low, e, ok in joint1_sweep()]
         return "\n".join(lines)
+    if name == "controllers":
+        lines = ["| case | controller | Ttol (s) | max abs(x - xd), t >= 8.5 (joints 1, 2, 3) | peak abs(u) | RMS u | "
+                 "total variation of u per s |", "|---|---|---|---|---|---|---|"]
+        vec = lambda v, spec=".2e": ", ".join(_fmt(x, spec) for x in v)  # noqa: E731
+        for case, label, s, c, t_div in controllers():
+            if s is None:
+                lines.append(f"| {case} | {label} | diverged at t = {t_div:.4g} s | | | | |")
+            else:
+                lines.append(f"| {case} | {label} | {_fmt(s.Ttol, '.3f')} | {vec(s.tracking_max)} | "
+                             f"{vec(c['peak'], '.1f')} | {vec(c['rms'], '.1f')} | {vec(c['tv_per_s'], '.3g')} |")
+        return "\n".join(lines)
     raise ValueError(f"study = {name!r} is not allowed: must be one of {', '.join(STUDIES)}")
 
 
-STUDIES = ("convergence", "step", "ablation", "joint1", "energy", "jacobi")
+STUDIES = ("convergence", "step", "ablation", "joint1", "energy", "jacobi", "controllers")

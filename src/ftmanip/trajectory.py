@@ -8,24 +8,18 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .validation import finite, nonnegative, vector3
+from .parameters import Parameters, param
 
 _sin = math.sin
 _cos = math.cos
 
 
 @dataclass(frozen=True)
-class TrajectoryParams:
-    amplitude: tuple = (1.0, 1.0, 0.5)
-    omega: tuple = (8.0, 8.0, 8.0)
-    phase: tuple = (0.0, math.pi / 2, math.pi / 2)
-    offset: tuple = (0.0, 0.0, 0.0)
-
-    def __post_init__(self):
-        object.__setattr__(self, "amplitude", vector3("amplitude", self.amplitude, finite))
-        object.__setattr__(self, "omega", vector3("omega", self.omega, nonnegative))
-        object.__setattr__(self, "phase", vector3("phase", self.phase, finite))
-        object.__setattr__(self, "offset", vector3("offset", self.offset, finite))
+class TrajectoryParams(Parameters):
+    amplitude: tuple = param((1.0, 1.0, 0.5), quantity="position", description="amplitude", eq="Section V")
+    omega: tuple = param((8.0, 8.0, 8.0), unit="rad/s", min=0.0, description="angular frequency", eq="Section V")
+    phase: tuple = param((0.0, math.pi / 2, math.pi / 2), unit="rad", description="phase", eq="Section V")
+    offset: tuple = param((0.0, 0.0, 0.0), quantity="position", description="offset", eq="Section V")
 
 
 class Trajectory:

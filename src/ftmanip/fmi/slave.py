@@ -1,4 +1,4 @@
-"""Shared pythonfmu 0.7.0 slave base for the ftmanip FMUs.
+"""The life cycle of the ftmanip FMU slaves: FtSlave, the pythonfmu 0.7.0 slave base.
 
 A concrete FMU slave declares its whole interface in ONE table and implements two hooks::
 
@@ -24,310 +24,41 @@ wrapper has already released the Python instance). This base therefore never let
 exception escape; it logs failures with the wanted status (error/discard) and returns False
 from do_step. The status shim that ftmanip.fmi.build puts in front of the pythonfmu binary turns
 the logged status into the function's return value (fmi2Error, fmi2Warning, ...).
+
+The rest of the glue is in the sibling modules: the table rows (variables), units, the per-class
+table view (spec), the shim's spans (spans) and hand-over (handover), the FMU state (state) and
+the modelDescription writer (model_description). The table helpers are re-exported here, for
+the slave scripts.
 """
 from __future__ import annotations
 
-import copy
-import json
 import math
-import sys
 import os
-import threading
+import sys
 import traceback
-import weakref
-from dataclasses import dataclass
-from operator import itemgetter
-from types import SimpleNamespace
-from typing import Any, Dict, Iterable, List, Optional, Sequence
-from xml.etree.ElementTree import Element, SubElement
+from typing import Any, Dict, Iterable, List, Optional
+from xml.etree.ElementTree import Element
 
 from pythonfmu import Fmi2Slave
 from pythonfmu import Boolean as _PBoolean, Integer as _PInteger, Real as _PReal, String as _PString
 from pythonfmu.enums import Fmi2Status
 
-__all__ = ["Var", "vec", "vec3", "joints", "span", "JOINT_UNITS", "FtSlave", "StepFailed", "check_range", "UNITS", "Fmi2Status"]
+from . import handover, model_description, spans
+from . import state as fmu_state
+from .spans import LAZY as _SPAN_LAZY, REAL as _SPAN_REAL, REFRESHED as _SPAN_REFRESHED
+from .spans import SETTABLE as _SPAN_SETTABLE
+from .spec import Spec
+from .units import JOINT_UNITS, UNITS
+from .variables import Var, check_range, joints, pairwise, span, vec
+
+__all__ = ["FtSlave", "Var", "vec", "joints", "pairwise", "span", "check_range", "JOINT_UNITS", "UNITS",
+           "Fmi2Status"]
 
 _ISFINITE = math.isfinite
 
-# --------------------------------------------------------------------------------------- units
-# unit name -> SI base-unit exponents (FMI 2.0 BaseUnit attributes)
-UNITS: Dict[str, Dict[str, int]] = {
-    "m": {"m": 1},
-    "rad": {"rad": 1},
-    "s": {"s": 1},
-    "kg": {"kg": 1},
-    "N": {"kg": 1, "m": 1, "s": -2},
-    "N.m": {"kg": 1, "m": 2, "s": -2},
-    "J": {"kg": 1, "m": 2, "s": -2},
-    "W": {"kg": 1, "m": 2, "s": -3},
-    "m/s": {"m": 1, "s": -1},
-    "rad/s": {"rad": 1, "s": -1},
-    "m/s2": {"m": 1, "s": -2},
-    "rad/s2": {"rad": 1, "s": -2},
-    "1/s": {"s": -1},
-    "1/s2": {"s": -2},
-    "kg.m2": {"kg": 1, "m": 2},
-    "N/m": {"kg": 1, "s": -2},
-    "N.s/m": {"kg": 1, "s": -1},
-    "N.m/rad": {"kg": 1, "m": 2, "s": -2, "rad": -1},
-    "N.m.s/rad": {"kg": 1, "m": 2, "s": -1, "rad": -1},
-    "1": {},
-}
-
-_TYPES = ("Real", "Integer", "Boolean", "String")
-_CAUSALITIES = ("parameter", "calculatedParameter", "input", "output", "local")
-
-
-@dataclass(frozen=True)
-class Var:
-    """One row of the interface table (one FMI ScalarVariable; value reference = row index).
-
-    causality: parameter | calculatedParameter | input | output | local
-    variability: default fixed for parameters, continuous for Real inputs/outputs/locals,
-        discrete for Integer/Boolean/String inputs/outputs/locals.
-    initial: default exact for parameters; for outputs/locals exact if a start is given,
-        else calculated; never set for inputs (FMI 2.0 forbids it).
-    type: Real | Integer | Boolean | String (default inferred from start, Real if none).
-    """
-    name: str
-    causality: str = "local"
-    variability: Optional[str] = None
-    initial: Optional[str] = None
-    start: Any = None
-    unit: Optional[str] = None
-    description: Optional[str] = None
-    min: Optional[float] = None
-    max: Optional[float] = None
-    type: Optional[str] = None
-
-    def resolved(self) -> "Var":
-        c = self.causality
-        if c not in _CAUSALITIES:
-            raise ValueError(f"{self.name}: bad causality {c!r}")
-        t = self.type
-        if t is None:
-            s = self.start
-            t = ("Boolean" if isinstance(s, bool) else "Integer" if isinstance(s, int)
-                 else "String" if isinstance(s, str) else "Real")
-        if t not in _TYPES:
-            raise ValueError(f"{self.name}: bad type {t!r}")
-        v = self.variability
-        if v is None:
-            if c in ("parameter", "calculatedParameter"):
-                v = "fixed"
-            else:
-                v = "continuous" if t == "Real" else "discrete"
-        if v == "continuous" and t != "Real":
-            raise ValueError(f"{self.name}: {t} variables cannot be continuous")
-        i = self.initial
-        if i is None:
-            if c == "parameter":
-                i = "exact"
-            elif c == "calculatedParameter":
-                i = "calculated"
-            elif c in ("output", "local"):
-                i = "exact" if self.start is not None else "calculated"
-        if c == "input":
-            i = None
-        start = self.start
-        if start is None and (c in ("parameter", "input") or i in ("exact", "approx")):
-            raise ValueError(f"{self.name}: a {c} with initial={i} needs a start value")
-        if start is not None and t == "Real":
-            start = float(start)
-        return Var(self.name, c, v, i, start, self.unit, self.description, self.min, self.max, t)
-
-
-def vec(name: str, n: int, causality: str = "local", *, start: Any = None, description: Optional[str] = None,
-        **kw) -> List[Var]:
-    """Rows ``name[1] .. name[n]``. ``start`` may be a scalar or a sequence of n values;
-    ``description`` may contain ``{i}`` (1-based index)."""
-    starts = list(start) if isinstance(start, (list, tuple)) else [start] * n
-    if len(starts) != n:
-        raise ValueError(f"{name}: {n} start values expected")
-    return [Var(f"{name}[{i}]", causality, start=starts[i - 1],
-                description=description.format(i=i) if description else None, **kw)
-            for i in range(1, n + 1)]
-
-
-def vec3(name: str, causality: str = "local", **kw) -> List[Var]:
-    """``name[1..3]`` in one line."""
-    return vec(name, 3, causality, **kw)
-
-
-# units of the three joints (joint 1 prismatic, joints 2-3 revolute), by quantity
-JOINT_UNITS = {
-    "position": ("m", "rad", "rad"),
-    "velocity": ("m/s", "rad/s", "rad/s"),
-    "acceleration": ("m/s2", "rad/s2", "rad/s2"),
-    "force": ("N", "N.m", "N.m"),
-    "stiffness": ("N/m", "N.m/rad", "N.m/rad"),
-    "damping": ("N.s/m", "N.m.s/rad", "N.m.s/rad"),
-    "none": (None, None, None),
-}
-
-
-def joints(name: str, causality: str, quantity: str, *, start: Any = None,
-           description: Optional[str] = None, **kw) -> List[Var]:
-    """``name[1..3]`` with the unit of ``quantity`` for each joint (JOINT_UNITS)."""
-    starts = list(start) if isinstance(start, (list, tuple)) else [start] * 3
-    return [Var(f"{name}[{i}]", causality, start=starts[i - 1], unit=JOINT_UNITS[quantity][i - 1],
-                description=description.format(i=i) if description else None, **kw)
-            for i in (1, 2, 3)]
-
-
-def span(vrs: Sequence[int]) -> slice:
-    """The slice of ``FtSlave.values`` holding these value references; they must be consecutive
-    (rows declared together), so that a block of inputs or outputs moves in one slice operation."""
-    vrs = list(vrs)
-    if vrs != list(range(vrs[0], vrs[0] + len(vrs))):
-        raise ValueError(f"value references {vrs} are not consecutive")
-    return slice(vrs[0], vrs[0] + len(vrs))
-
-
-def pairwise(outputs: str, inputs: str, n: int) -> Dict[str, List[str]]:
-    """FEEDTHROUGH helper: ``outputs[j]`` depends directly on ``inputs[j]`` for j = 1..n."""
-    return {f"{outputs}[{j}]": [f"{inputs}[{j}]"] for j in range(1, n + 1)}
-
-
-def check_range(name: str, value: float, lo: float = -math.inf, hi: float = math.inf,
-                lo_open: bool = False, hi_open: bool = False) -> float:
-    """Raise ValueError naming the parameter, its value and the allowed range."""
-    ok = _ISFINITE(value) if isinstance(value, float) else True
-    ok = ok and (value > lo if lo_open else value >= lo) and (value < hi if hi_open else value <= hi)
-    if not ok:
-        rng = f"{'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
-        raise ValueError(f"parameter {name} = {value!r} is outside the allowed range {rng}")
-    return value
-
-
-# Hand-over to the status shim's fast path (ftmanip.fmi.build): the slave that pythonfmu creates
-# inside fmi2Instantiate / fmi2Reset is taken by the shim right after, in the same thread.  Keyed
-# by the OS thread, not threading.local: in a non-Python host each call into Python gets a fresh
-# Python thread state, and a threading.local lives in the thread state.
-_PENDING: Dict[int, Any] = {}
-
-
-def _ft_take_pending():
-    """The FtSlave created last in this thread (once), or None."""
-    ref = _PENDING.pop(threading.get_ident(), None)
-    return ref() if ref is not None else None
-
-
-class StepFailed(Exception):
-    """Raise from step() to fail a step with a given status (Fmi2Status.discard or .error)."""
-
-    def __init__(self, msg: str, status: Fmi2Status = Fmi2Status.error):
-        super().__init__(msg)
-        self.status = status
-
-
-def _basename(name: str) -> str:
-    return name.split("[", 1)[0].replace(".", "_")
-
-
-# span flags: the span holds a refreshed output, a lazy output; it is all Real; all settable in
-# phase 0, 1, 2 (instantiated, initialization, stepping)
-_SPAN_REFRESHED, _SPAN_LAZY, _SPAN_REAL = 1, 2, 4
-_SPAN_SETTABLE = (8, 16, 32)
-
-
-class _Spec:
-    """Per-class, precomputed view of the table (built once per slave class)."""
-
-    def __init__(self, cls):
-        rows: List[Var] = []
-
-        def flat(items):
-            for it in items:
-                if isinstance(it, Var):
-                    rows.append(it.resolved())
-                else:
-                    flat(it)
-
-        flat(cls.VARIABLES)
-        self.rows = rows
-        self.index = {r.name: i for i, r in enumerate(rows)}
-        if len(self.index) != len(rows):
-            raise ValueError(f"{cls.__name__}: duplicate variable names")
-        self.starts = [r.start if r.start is not None else (0.0 if r.type == "Real" else
-                       0 if r.type == "Integer" else False if r.type == "Boolean" else "")
-                       for r in rows]
-        by_type = {t: frozenset(i for i, r in enumerate(rows) if r.type == t) for t in _TYPES}
-        self.by_type = by_type
-        settable0 = frozenset(i for i, r in enumerate(rows)
-                              if r.causality == "input" or
-                              (r.causality == "parameter" and r.variability in ("fixed", "tunable")))
-        inputs = frozenset(i for i, r in enumerate(rows) if r.causality == "input")
-        self.tunable = frozenset(i for i, r in enumerate(rows)
-                                 if r.causality == "parameter" and r.variability == "tunable")
-        # settable[type][phase]: phase 0 instantiated, 1 initialization, 2 stepping
-        self.settable = {t: (by_type[t] & settable0, by_type[t] & settable0, by_type[t] & inputs)
-                         for t in _TYPES}
-        real = by_type["Real"]
-        self.real_inputs = [i for i in sorted(real) if rows[i].causality == "input"]
-        self.real_checked = [i for i in sorted(real) if rows[i].causality in ("output", "local")]
-        self.parameters = [i for i, r in enumerate(rows) if r.causality == "parameter"]
-        # namespace of value references: VR.m -> 0, VR.y -> [vr of y[1], vr of y[2]]
-        ns: Dict[str, Any] = {}
-        for i, r in enumerate(rows):
-            if r.name.endswith("]") and "[" in r.name:
-                ns.setdefault(_basename(r.name), []).append(i)
-            else:
-                ns[_basename(r.name)] = i
-        self.VR = SimpleNamespace(**ns)
-        self.feedthrough = {k: list(v) for k, v in getattr(cls, "FEEDTHROUGH", {}).items()}
-        for o, ins in self.feedthrough.items():
-            if o not in self.index or rows[self.index[o]].causality != "output":
-                raise ValueError(f"{cls.__name__}.FEEDTHROUGH: {o!r} is not an output")
-            for n in ins:
-                if n not in self.index or rows[self.index[n]].causality != "input":
-                    raise ValueError(f"{cls.__name__}.FEEDTHROUGH[{o!r}]: {n!r} is not an input")
-        self.initial_deps = {k: list(v) for k, v in getattr(cls, "INITIAL_DEPENDENCIES", {}).items()}
-        # outputs compute_outputs() refreshes: the feedthrough ones and the declared lazy ones
-        lazy = list(getattr(cls, "LAZY_OUTPUTS", ()))
-        for n in lazy:
-            if n not in self.index or rows[self.index[n]].causality != "output":
-                raise ValueError(f"{cls.__name__}.LAZY_OUTPUTS: {n!r} is not an output")
-        self.refreshed = frozenset(self.index[n] for n in [*self.feedthrough, *lazy])
-        self.lazy = frozenset(self.index[n] for n in lazy)
-
-        def mask(idx):  # bytes with 1 at the given value references
-            return bytes(1 if i in idx else 0 for i in range(len(rows)))
-        self.spans: Dict[int, int] = {}  # span_flags cache: lo << 32 | hi -> flags
-        # for the status shim, which reads and writes the value list itself: the Reals getReal
-        # hands out as they are (nothing computed on read), then the Real inputs (settable in
-        # every state; set_real only marks the computed outputs stale)
-        self.direct = mask(by_type["Real"] - self.refreshed) + mask(by_type["Real"] & inputs)
-        # finiteness checks where values are made: doStep checks what step() writes (the outputs
-        # and locals not computed on read), a refresh what it computes
-        self.step_checked = [i for i in self.real_checked if i not in self.refreshed]
-        self.refresh_checked = [i for i in self.real_checked if i in self.refreshed and i not in self.lazy]
-        self.lazy_checked = [i for i in self.real_checked if i in self.lazy]
-
-    def span_flags(self, lo: int, hi: int) -> int:
-        """What _ft_get_span / _ft_set_span need to know of the value references lo .. hi - 1
-        (_SPAN_* bits)."""
-        key = lo << 32 | hi
-        f = self.spans.get(key)
-        if f is None:
-            idx = range(lo, hi)
-            f = ((_SPAN_REFRESHED if not self.refreshed.isdisjoint(idx) else 0)
-                 | (_SPAN_LAZY if not self.lazy.isdisjoint(idx) else 0))
-            if 0 <= lo < hi <= len(self.rows):
-                f |= _SPAN_REAL if self.by_type["Real"].issuperset(idx) else 0
-                for bit, ok in zip(_SPAN_SETTABLE, self.settable["Real"]):
-                    f |= bit if ok.issuperset(idx) else 0
-                self.spans[key] = f  # valid spans only: at most n^2 / 2 entries
-        return f
-
-    @staticmethod
-    def getter(idx: Sequence[int]):
-        if not idx:
-            return lambda v: ()
-        if len(idx) == 1:
-            g = itemgetter(idx[0])
-            return lambda v: (g(v),)
-        return itemgetter(*idx)
+# The status shim looks the hand-over up by this name in this module (fast_attach in
+# _shim/fmi2_status_shim.c): keep it here.
+_ft_take_pending = handover.take_pending
 
 
 class FtSlave(Fmi2Slave):
@@ -336,7 +67,7 @@ class FtSlave(Fmi2Slave):
     Subclass contract
     -----------------
     Class attributes:
-      VARIABLES            list of Var rows (nested lists allowed, e.g. ``*vec3(...)``)
+      VARIABLES            list of Var rows (nested lists allowed, e.g. ``joints(...)``)
       FEEDTHROUGH          {output name: [input names]} direct dependencies; outputs not listed
                            depend on no input (ModelStructure dependencies="")
       LAZY_OUTPUTS         output names computed only when read (outputs that a master reads
@@ -346,7 +77,8 @@ class FtSlave(Fmi2Slave):
       description, author, version, copyright, license, default_experiment  (pythonfmu's)
     Hooks:
       setup(self)                       build the model from parameters; may raise ValueError
-      step(self, t, h) -> None|bool     advance [t, t+h]; False = discard; may raise StepFailed
+      step(self, t, h) -> None|bool     advance [t, t+h]; False = discard; an exception fails
+                                        the step with fmi2Error
       get_internal_state(self) -> dict  JSON-able, fresh objects (numpy: .tolist())
       set_internal_state(self, d)       inverse of the above
       compute_outputs(self)             optional: recompute the FEEDTHROUGH (and may recompute
@@ -371,17 +103,18 @@ class FtSlave(Fmi2Slave):
     # The base's own state in slots: with pythonfmu's and a model's attributes an instance would
     # have about 40 in its __dict__, beyond CPython's 30 for key-sharing dicts, which makes every
     # attribute access a dict lookup (callgrind: 2 % of a closed-loop step)
-    __slots__ = ("VR", "values", "_spec", "_phase", "_time", "_dirty", "_tuned", "_unchecked",
+    __slots__ = ("VR", "values", "_spec", "_phase", "_time", "_dirty", "_unchecked",
                  "_set_up", "_has_ft", "_refreshed", "_lazy", "_lazy_dirty", "_out_get",
                  "_refresh_get", "_lazy_get", "_real", "_set_real_ok", "_spans",
                  "_ft_direct")
 
     # ------------------------------------------------------------------ class-level machinery
     @classmethod
-    def spec(cls) -> _Spec:
+    def spec(cls) -> Spec:
+        """The table view of this class (built at the first call)."""
         s = cls.__dict__.get("_ftspec")
         if s is None:
-            s = _Spec(cls)
+            s = Spec(cls)
             cls._ftspec = s
         return s
 
@@ -394,8 +127,7 @@ class FtSlave(Fmi2Slave):
         self._phase = 0
         self._time = 0.0
         self._dirty = False
-        self._tuned = False
-        self._unchecked = True  # inputs may be non-finite or tunables changed: doStep checks first
+        self._unchecked = True  # inputs may be non-finite: doStep checks first
         self._set_up = False  # setup() has run: the model objects exist
         self._has_ft = bool(spec.refreshed)
         self._refreshed = spec.refreshed
@@ -420,7 +152,7 @@ class FtSlave(Fmi2Slave):
             pv = cls_(r.name, start=r.start, getter=(lambda i=i: values[i]),
                       setter=(lambda x, i=i: values.__setitem__(i, x)), **kw)
             self.register_variable(pv, nested=False)
-        _PENDING[threading.get_ident()] = weakref.ref(self)  # weak: with the fast path off nobody takes it
+        handover.register(self)
 
     # ----------------------------------------------------------------------- subclass hooks
     def setup(self) -> None:
@@ -441,9 +173,6 @@ class FtSlave(Fmi2Slave):
     def compute_lazy_outputs(self) -> None:
         pass
 
-    def on_tunable_change(self) -> None:
-        """Called at the start of the next doStep after a tunable parameter was set."""
-
     # ---------------------------------------------------------------------------- helpers
     def vr(self, name: str) -> int:
         return self._spec.index[name]
@@ -453,10 +182,6 @@ class FtSlave(Fmi2Slave):
 
     def set(self, name: str, value) -> None:
         self.values[self._spec.index[name]] = value
-
-    def error(self, msg: str, status: Fmi2Status = Fmi2Status.error) -> None:
-        """Log msg with the given status; with the build shim that status becomes the call's."""
-        self.log(msg, status)
 
     def _fail(self, msg: str, status: Fmi2Status = Fmi2Status.error) -> bool:
         self.log(msg, status)
@@ -500,6 +225,17 @@ class FtSlave(Fmi2Slave):
         except Exception:  # noqa: BLE001
             self._fail(f"{self.instance_name}: initialization failed: {_describe()}")
 
+    @property
+    def time(self) -> float:
+        """The FMU's current time: the start time, then the end of the last doStep."""
+        return self._time
+
+    @property
+    def outputs_stale(self) -> bool:
+        """True when an input or the time changed since the outputs were last computed (a step()
+        that needs the outputs of t_k computes them first)."""
+        return self._dirty
+
     def terminate(self):
         self._phase = 4
 
@@ -516,8 +252,6 @@ class FtSlave(Fmi2Slave):
             return self._do_step_checked(current_time, step_size)
         try:
             r = self.step(current_time, step_size)
-        except StepFailed as e:
-            return self._fail(f"doStep at t={current_time!r}: {e}", e.status)
         except Exception:  # noqa: BLE001
             return self._fail(f"doStep at t={current_time!r} failed: {_describe()}")
         self._time = current_time + step_size
@@ -537,7 +271,7 @@ class FtSlave(Fmi2Slave):
 
     def _do_step_checked(self, current_time: float, step_size: float) -> bool:
         """doStep after something the fast path does not check: not stepping, a set value that
-        may be non-finite, a tunable parameter change, a restored state."""
+        may be non-finite, a restored state."""
         if self._phase != 2:
             return self._not_stepping(current_time)
         v = self.values
@@ -546,12 +280,6 @@ class FtSlave(Fmi2Slave):
             return self._fail(f"doStep at t={current_time!r}: input {self._spec.rows[bad].name} "
                               f"is not finite ({v[bad]!r})")
         self._unchecked = False
-        if self._tuned:
-            self._tuned = False
-            try:
-                self.on_tunable_change()
-            except Exception:  # noqa: BLE001
-                return self._fail(f"doStep at t={current_time!r} failed: {_describe()}")
         return self.do_step(current_time, step_size)
 
     def _not_stepping(self, t) -> bool:
@@ -595,7 +323,7 @@ class FtSlave(Fmi2Slave):
     def _ft_get_span(self, lo: int, hi: int) -> List[float]:
         f = self._spans.get(lo << 32 | hi)
         if f is None:
-            f = self._spec.span_flags(lo, hi)
+            f = spans.flags(self._spec, lo, hi)
         if f & _SPAN_REFRESHED and self._dirty and self._phase == 2:
             self._refresh()
         if f & _SPAN_LAZY and self._lazy_dirty:
@@ -607,7 +335,7 @@ class FtSlave(Fmi2Slave):
     def _ft_set_span(self, lo: int, hi: int, values) -> None:
         f = self._spans.get(lo << 32 | hi)
         if f is None:
-            f = self._spec.span_flags(lo, hi)
+            f = spans.flags(self._spec, lo, hi)
         if f & _SPAN_SETTABLE[self._phase if self._phase < 3 else 2]:
             self.values[lo:hi] = values
             self._stored(values)
@@ -654,9 +382,6 @@ class FtSlave(Fmi2Slave):
         for i, x in zip(vrs, values):
             if i in ok:
                 v[i] = x
-            elif phase == 2 and i in spec.tunable and i in spec.by_type[typ]:
-                v[i] = x
-                self._tuned = True
             else:
                 name = spec.rows[i].name if 0 <= i < len(spec.rows) else f"vr={i}"
                 self.log(f"fmi2Set{typ}: {name} cannot be set in state {self._PHASE_NAMES[self._phase]}",
@@ -693,120 +418,29 @@ class FtSlave(Fmi2Slave):
         self._slow_set("String", vrs, values)
 
     # ------------------------------------------------------------------------- FMU state
+    # pythonfmu's wrapper calls these four by name; what a state holds is fmi/state.py's
     def _get_fmu_state(self) -> Dict[str, Any]:
         try:
-            st = {"values": self.values, "phase": self._phase, "time": self._time, "tuned": self._tuned,
-                  "internal": self.get_internal_state()}
-            # JSON round trip: deep copy, and a state restored in memory is exactly the state that
-            # would be restored after serialization (floats round-trip bit-exactly through repr).
-            return json.loads(json.dumps(st))
+            return fmu_state.capture(self)
         except Exception:  # noqa: BLE001
             self.log(f"fmi2GetFMUstate failed: {_describe()}", Fmi2Status.error)
             return {"invalid": True}
 
     def _set_fmu_state(self, state: Dict[str, Any]):
         try:
-            if state.get("invalid") or len(state["values"]) != len(self.values):
-                raise ValueError("FMU state is invalid or belongs to another model")
-            saved = state["values"]
-            rebuild = state["phase"] >= 2 and (
-                not self._set_up or any(self.values[i] != saved[i] for i in self._spec.parameters))
-            self.values[:] = saved
-            self._phase = state["phase"]
-            self._time = state["time"]
-            self._tuned = state["tuned"]
-            if rebuild:
-                # restoring into an instance that was never initialised (e.g. a fresh instance after
-                # fmi2DeSerializeFMUstate) or was set up with other parameters: build the model
-                # from the saved parameters first
-                self.setup()
-                self._set_up = True
-                self.values[:] = state["values"]
-            self._dirty = self._has_ft
-            self._unchecked = True
-            self.set_internal_state(copy.deepcopy(state["internal"]))
+            fmu_state.restore(self, state)
         except Exception:  # noqa: BLE001
             self.log(f"fmi2SetFMUstate failed: {_describe()}", Fmi2Status.error)
 
-    @staticmethod
-    def _fmu_state_to_bytes(state: Dict[str, Any]) -> bytes:
-        return json.dumps(state, allow_nan=True).encode("utf-8")
-
-    @staticmethod
-    def _fmu_state_from_bytes(state: bytes) -> Dict[str, Any]:
-        try:
-            return json.loads(state.decode("utf-8"))
-        except Exception:  # noqa: BLE001
-            return {"invalid": True}
+    _fmu_state_to_bytes = staticmethod(fmu_state.to_bytes)
+    _fmu_state_from_bytes = staticmethod(fmu_state.from_bytes)
 
     # -------------------------------------------------------------- modelDescription.xml
     def to_xml(self, model_options: Dict[str, str] = dict()) -> Element:
         """Complete modelDescription: units, min/max, causality/variability/initial from the table,
         ModelStructure with Outputs / InitialUnknowns and dependencies, DefaultExperiment.
         (pythonfmu's FmuBuilder writes what this returns; ftmanip.fmi.build adds the FMU options.)"""
-        root = super().to_xml(model_options)
-        spec = self._spec
-        for tag in ("ModelVariables", "ModelStructure"):
-            for el in root.findall(tag):
-                root.remove(el)
-        # UnitDefinitions must come before LogCategories / DefaultExperiment
-        used = sorted({r.unit for r in spec.rows if r.unit})
-        pos = 1  # after CoSimulation
-        if used:
-            uds = Element("UnitDefinitions")
-            for u in used:
-                ue = SubElement(uds, "Unit", name=u)
-                exps = UNITS.get(u)
-                if exps is not None:
-                    SubElement(ue, "BaseUnit", {k: str(e) for k, e in exps.items()})
-            root.insert(pos, uds)
-        mv = SubElement(root, "ModelVariables")
-        for i, r in enumerate(spec.rows):
-            a = {"name": r.name, "valueReference": str(i)}
-            if r.description:
-                a["description"] = r.description
-            a["causality"] = r.causality
-            a["variability"] = r.variability
-            if r.initial is not None:
-                a["initial"] = r.initial
-            sv = SubElement(mv, "ScalarVariable", a)
-            ta = {}
-            if r.type == "Real":
-                if r.unit:
-                    ta["unit"] = r.unit
-                if r.min is not None:
-                    ta["min"] = repr(float(r.min))
-                if r.max is not None:
-                    ta["max"] = repr(float(r.max))
-            elif r.type == "Integer":
-                if r.min is not None:
-                    ta["min"] = str(int(r.min))
-                if r.max is not None:
-                    ta["max"] = str(int(r.max))
-            if r.start is not None:
-                s = r.start
-                ta["start"] = (repr(float(s)) if r.type == "Real" else ("true" if s else "false")
-                               if r.type == "Boolean" else str(s))
-            SubElement(sv, r.type, ta)
-        ms = SubElement(root, "ModelStructure")
-        outs = [i for i, r in enumerate(spec.rows) if r.causality == "output"]
-        if outs:
-            oe = SubElement(ms, "Outputs")
-            for i in outs:
-                deps = sorted(spec.index[n] + 1 for n in spec.feedthrough.get(spec.rows[i].name, []))
-                SubElement(oe, "Unknown", {"index": str(i + 1), "dependencies": " ".join(map(str, deps))})
-        inits = [i for i, r in enumerate(spec.rows)
-                 if (r.causality == "output" and r.initial in ("approx", "calculated"))
-                 or r.causality == "calculatedParameter"]
-        if inits:
-            ie = SubElement(ms, "InitialUnknowns")
-            for i in inits:
-                a = {"index": str(i + 1)}
-                d = spec.initial_deps.get(spec.rows[i].name)
-                if d is not None:
-                    a["dependencies"] = " ".join(str(j) for j in sorted(spec.index[n] + 1 for n in d))
-                SubElement(ie, "Unknown", a)
-        return root
+        return model_description.from_table(super().to_xml(model_options), self._spec)
 
 
 def _describe() -> str:

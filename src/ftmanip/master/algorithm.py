@@ -99,12 +99,11 @@ class Slave:
             self.fmu.instantiate(callbacks=cb, loggingOn=logging_on)
         except Exception:
             raise FMUError(self.name, "fmi2Instantiate", 4, None, self.log) from None
-        f = self.fmu._functions
         self._c = self.fmu.component
         # the per-step calls go through the same functions without argtypes, with ctypes
         # arguments built by us: that skips ctypes' per-call conversion (0.5 us of 1.9 us per
         # getReal, measured)
-        lib = ctypes.PyDLL(self.fmu.dll._name)
+        lib = ctypes.PyDLL(self._library_path(comp))  # the library fmpy loaded: dlopen returns its handle
         self._getReal, self._setReal, self._doStepRaw = lib.fmi2GetReal, lib.fmi2SetReal, lib.fmi2DoStep
         self._getReal.restype = self._setReal.restype = self._doStepRaw.restype = ctypes.c_int
         self._cp = ctypes.c_void_p(self._c)
@@ -119,6 +118,14 @@ class Slave:
         self.out_index = {n: i for i, n in enumerate(self.outputs)}
         self.dead = False
 
+    @staticmethod
+    def _library_path(comp) -> str:
+        """The FMU's binary for this platform, where fmpy loads it from."""
+        from fmpy import platform, sharedLibraryExtension
+
+        md = comp.model_description
+        return str(comp.unzip_dir / "binaries" / platform / (md.coSimulation.modelIdentifier + sharedLibraryExtension))
+
     def check(self, status, call, t=None):
         if status > 1:
             if status >= 4:
@@ -127,7 +134,7 @@ class Slave:
 
     def call(self, name, *args, t=None):
         """Call an fmi2 function through its loaded ctypes pointer; FMUError above warning."""
-        self.check(self.fmu._functions[name](self._c, *args), name, t)
+        self.check(getattr(self.fmu.dll, name)(self._c, *args), name, t)  # fmpy set its argtypes
 
     def initialize(self, start_time: float, stop_time: float | None):
         self.call("fmi2SetupExperiment", 0, 0.0, start_time, stop_time is not None,

@@ -1,0 +1,65 @@
+"""ComputedTorqueController: computed-torque (inverse-dynamics) PD control, the baseline against
+which Chen et al. (2018) set their design, with the same inputs, outputs, velocity observer,
+start-up hold (16) and saturation (7) as FiniteTimeController.  The model is ftmanip.baseline;
+this file only declares the interface.
+
+Per communication step: u at t_k is computed from the inputs set at t_k (direct feedthrough
+x -> u); doStep(t_k, h) then advances the velocity observer by h with u_k held.
+"""
+
+from pythonfmu import DefaultExperiment
+
+from ftmanip.baseline import ComputedTorqueController as Law, ComputedTorqueParams
+from ftmanip.fmi.parameters import parameter_variables, unflatten
+from ftmanip.fmi.slave import FtSlave, joints, span
+
+_INPUTS = ("x", "xd", "vd", "ad")
+_OUTPUTS = ("u", "tau", "x_hat", "v_hat")
+
+
+class ComputedTorqueController(FtSlave):
+    description = ("Computed-torque PD trajectory tracking controller with a super-twisting velocity observer "
+                   "(the baseline of Chen et al., IEEE Access 2018); position feedback only")
+    author = "ftmanip"
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=1e-4)
+    VARIABLES = [
+        *joints("x", "input", "position", start=0.0, description="measured position of joint {i}"),
+        *joints("xd", "input", "position", start=0.0, description="reference position of joint {i}"),
+        *joints("vd", "input", "velocity", start=0.0, description="reference velocity of joint {i}"),
+        *joints("ad", "input", "acceleration", start=0.0, description="reference acceleration of joint {i}"),
+        *joints("u", "output", "force", description="saturated command of joint {i}, eq (7), applied from t on"),
+        *joints("tau", "output", "force", description="computed torque of joint {i} before saturation (c_tau of (16) "
+                "before t_switch)"),
+        *joints("x_hat", "output", "position", description="velocity observer's position estimate, joint {i}"),
+        *joints("v_hat", "output", "velocity", description="velocity estimate of joint {i}"),
+        *parameter_variables(ComputedTorqueParams),
+    ]
+    FEEDTHROUGH = {f"{o}[{j}]": [f"{i}[{k}]" for i in _INPUTS for k in (1, 2, 3)]
+                   for o in _OUTPUTS for j in (1, 2, 3)}
+
+    def setup(self):
+        self.law = Law(unflatten(ComputedTorqueParams, self.get))
+        VR = self.VR
+        self.inputs = [span(getattr(VR, name)) for name in _INPUTS]
+        self.outputs = [span(getattr(VR, name)) for name in _OUTPUTS]
+        self.compute_outputs()
+
+    def compute_outputs(self):
+        v = self.values
+        law = self.law
+        law.output(self.time, *(v[i] for i in self.inputs))
+        iu, itau, ixh, ivh = self.outputs
+        v[iu] = law.u
+        v[itau] = law.tau
+        v[ixh] = law.x_hat
+        v[ivh] = law.v_hat
+
+    def step(self, t, h):
+        self.compute_outputs()  # the command of t_k from the inputs of t_k, read or not
+        self.law.advance(h)
+
+    def get_internal_state(self):
+        return self.law.get_state()
+
+    def set_internal_state(self, state):
+        self.law.set_state(state)

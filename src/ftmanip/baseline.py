@@ -1,0 +1,204 @@
+"""The baseline: computed-torque (inverse-dynamics) PD control with the same observer, (7), (16).
+
+The textbook law the paper's introduction sets the sliding-mode controller against, with exactly
+the interface of :class:`ftmanip.controller.FiniteTimeController` (u from x, x_d, v_d, a_d; joint
+positions only), the same saturation (7), the same velocity observer (the super-twisting
+observer of the corrected scenario, same classes, same discretisation, same bounds and initial
+estimates) and the same start-up hold (16), so that a comparison isolates the control law.
+
+Design (M. W. Spong, S. Hutchinson, M. Vidyasagar, "Robot Modeling and Control", Wiley 2006,
+ch. 8 "Multivariable Control"; B. Siciliano, L. Sciavicco, L. Villani, G. Oriolo, "Robotics:
+Modelling, Planning and Control", Springer 2009, sec. 8.5.2 "Inverse Dynamics Control"): with the
+model (1) without tau_d,
+
+    a   = a_d + K_D (v_d - v_hat) + K_P (x_d - x)
+    tau = M(x) a + B(x) <v_hat, v_hat> + C(x) v_hat^2 + G(x)      (inverse dynamics, (1), tau_d = 0)
+    u   = sat(tau)                                                  (7)
+
+With an exact model, v_hat = v and no saturation the loop is linear and decoupled,
+e'' + K_D e' + K_P e = M^-1 tau_d per joint (e = x_d - x): the disturbance is not rejected, a
+quasi-static tau_d leaves e = M^-1 tau_d / K_P.  That is the point of the baseline: it has no
+disturbance observer and no robustifying term, only the model and a PD.
+
+Gains, the textbook rule: K_P = diag(omega_n^2), K_D = diag(2 zeta omega_n), critically damped
+(zeta = 1: the fastest error decay without overshoot, e(t) = e0 (1 + omega_n t) exp(-omega_n t)
+from rest), omega_n = 20 rad/s on every joint:
+
+* against the trajectory (8 rad/s): the reference itself is carried by the feedforward a_d, the
+  PD only removes errors; omega_n = 2.5 x 8 rad/s makes the error dynamics faster than the
+  reference (2 % settling in 5.8 / omega_n = 0.29 s, about a third of one period of x_d), and it
+  passes the 8 rad/s part of a disturbance no more than the DC part (|kp / (kp - 64 + 8j kd)|
+  = 0.86);
+* against the actuator limits (7): joint 1 is the binding one.  Its feedforward alone needs
+  3 kg (64 + 9.81) m/s^2 = 221.4 N of the 224 N at every peak of a_d1 (scenarios.JOINT1_U_UPPER),
+  so after the start-up (the error left at t_switch is 2 m on joint 1, 2.7 rad on joint 2) the
+  saturated joint-1 loop must catch a reference that asks nearly all its acceleration.  In the
+  corrected scenario omega_n = 20 and 25 rad/s acquire the trajectory and never saturate after
+  t = 1 s; 30 rad/s saturates for 0.44 s after t = 1 s; 35 rad/s and more never acquire joint 1
+  (it stays saturated, about 2 m off).  20 rad/s is the round value with margin below that
+  edge.  Joints 2 and 3 need only 7.5 and 2.4 N.m of their 80/60 N.m, so they could take more;
+  the textbook's single omega_n for every joint is kept (``kp``, ``kd`` are per joint for a
+  study);
+* against the sampling (h = 1e-4 s): omega_n h = 2e-3, so the zero-order hold changes the
+  continuous design negligibly.
+
+Start-up hold (16): kept, with the corrected scenario's values (t_switch = 0.25 s, the same
+hold_kp, hold_kd): before t_switch both controllers apply the same c_tau that holds the arm at
+x(0) while the velocity observer converges from v_hat(0) = [5, -6, -3]; the baseline needs v_hat
+as much as (12) does, and without the hold it would act on the observer's start-up transient.
+So both laws take over at the same time from the same state and the comparison isolates the law.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from .controller import DISCRETIZATIONS, saturate
+from .dynamics import ManipulatorModel, ManipulatorParams
+from .observers import ImplicitSuperTwistingObserver, SuperTwistingObserver
+from .parameters import Parameters, param
+
+# the corrected scenario's joint 1 limits (scenarios.JOINT1_U_UPPER / _LOWER, E3), repeated rather
+# than imported so that scenarios.py may import this module (tests/test_baseline.py checks them)
+_JOINT1_U_UPPER = 224.0
+_JOINT1_U_LOWER = 163.0
+
+_POSITIVE = dict(min=0.0, min_open=True)
+
+OMEGA_N = 20.0  # rad/s, natural frequency of the error dynamics (see the module docstring)
+ZETA = 1.0      # critical damping
+
+
+@dataclass(frozen=True)
+class ComputedTorqueParams(Parameters):
+    """Parameters; defaults: the internal model, observer, saturation and start-up hold of the
+    corrected scenario's :class:`~ftmanip.controller.ControllerParams`, and the gains
+    kp = omega_n^2, kd = 2 zeta omega_n with omega_n = 20 rad/s, zeta = 1 (module docstring)."""
+
+    # internal model (the plant's, eq (4))
+    m1: float = param(1.0, unit="kg", **_POSITIVE, description="internal model: mass of link 1", eq="(4)")
+    m2: float = param(1.0, unit="kg", **_POSITIVE, description="internal model: mass of link 2", eq="(4)")
+    m3: float = param(1.0, unit="kg", **_POSITIVE, description="internal model: mass of link 3", eq="(4)")
+    l2: float = param(0.2, unit="m", **_POSITIVE, description="internal model: length of link 2", eq="(4)")
+    l3: float = param(0.2, unit="m", **_POSITIVE, description="internal model: length of link 3", eq="(4)")
+    g: float = param(9.81, unit="m/s2", min=0.0, description="internal model: gravity", eq="(3)")
+    # PD gains of the error dynamics e'' + kd e' + kp e = 0
+    kp: tuple = param((OMEGA_N ** 2,) * 3, quantity="1/s2", **_POSITIVE,
+                      description="position gain K_P = omega_n^2 of the computed-torque law")
+    kd: tuple = param((2.0 * ZETA * OMEGA_N,) * 3, quantity="1/s", **_POSITIVE,
+                      description="velocity gain K_D = 2 zeta omega_n of the computed-torque law")
+    # velocity observer: the super-twisting observer (Davila, Fridman, Levant 2005), as FiniteTimeController's
+    sto_L: tuple = param((100.0, 1000.0, 2000.0), quantity="acceleration", **_POSITIVE,
+                         description="super-twisting bound L")
+    discretization: str = param("implicit", choices=DISCRETIZATIONS,
+                                description="discretisation of the super-twisting observer: explicit or implicit Euler (E4)")
+    x_hat0: tuple = param((0.0, 0.0, 0.0), quantity="position", description="initial position estimate",
+                          eq="Section V")
+    v_hat0: tuple = param((5.0, -6.0, -3.0), quantity="velocity", description="initial velocity estimate",
+                          eq="Section V")
+    # start-up hold (16), the corrected scenario's values
+    t_switch: float = param(0.25, unit="s", min=0.0, description="switch time: c_tau before, computed torque after",
+                            eq="(16)")
+    hold_kp: tuple = param((300.0, 20.0, 20.0), quantity="stiffness", min=0.0,
+                           description="c_tau: stiffness holding the joint at x(0)", eq="(16)")
+    hold_kd: tuple = param((60.0, 2.0, 1.0), quantity="damping", min=0.0,
+                           description="c_tau: damping on v_hat", eq="(16)")
+    # saturation (7), the corrected scenario's limits (E3)
+    u_upper: tuple = param((_JOINT1_U_UPPER, 80.0, 80.0), quantity="force", min=0.0, description="upper actuator limit",
+                           eq="(7)")
+    u_lower: tuple = param((_JOINT1_U_LOWER, 60.0, 60.0), quantity="force", min=0.0,
+                           description="lower actuator limit: u >= -u_lower", eq="(7)")
+
+    @property
+    def manipulator(self) -> ManipulatorParams:
+        return ManipulatorParams(self.m1, self.m2, self.m3, self.l2, self.l3, self.g)
+
+
+class ComputedTorqueController:
+    """Computed-torque PD law with the velocity observer.  Outputs after :meth:`output`: ``u``,
+    ``tau``, ``x_hat``, ``v_hat`` (lists of 3).
+
+    The protocol of :class:`~ftmanip.controller.FiniteTimeController`: :meth:`output` at t_k
+    from x(t_k) and the reference at t_k returns u_k (direct feedthrough) and does not change the
+    state (it may be called again at the same sample); :meth:`advance` commits the sample and
+    moves the observer to t_k + h with u_k held.
+    """
+
+    def __init__(self, params: ComputedTorqueParams | None = None):
+        self.params = params or ComputedTorqueParams()
+        self.model = ManipulatorModel(self.params.manipulator)  # E1: corrected C[3,2]
+        self.reset()
+
+    # --- state ----------------------------------------------------------------------------
+    def reset(self):
+        p = self.params
+        cls = ImplicitSuperTwistingObserver if p.discretization == "implicit" else SuperTwistingObserver
+        self.vobs = cls(p.sto_L, p.x_hat0, p.v_hat0)
+        self.x_hold = [0.0, 0.0, 0.0]   # position held by c_tau of (16)
+        self.started = False
+        self._cache = None
+        self.u = [0.0] * 3
+        self.tau = [0.0] * 3
+
+    def get_state(self) -> dict:
+        """Every evolving state, JSON-serialisable (floats round-trip exactly through repr)."""
+        return {"x_hold": list(self.x_hold), "started": self.started, "vobs": self.vobs.get_state()}
+
+    def set_state(self, state: dict):
+        self.x_hold = [float(v) for v in state["x_hold"]]
+        self.started = bool(state["started"])
+        self.vobs.set_state(state["vobs"])
+        self._cache = None
+
+    @property
+    def x_hat(self):
+        return self.vobs.x_hat
+
+    @property
+    def v_hat(self):
+        return self.vobs.v_hat
+
+    # --- the sample ---------------------------------------------------------------------------
+    def output(self, t, x, xd, vd, ad):
+        """u_k = sat(tau_k) at t_k from x(t_k) and the reference at t_k.
+
+        v_hat_k: the observer corrected with x(t_k) (as FiniteTimeController).  Before t_switch
+        tau_k = c_tau of (16) = hold_kp (x(0) - x) - hold_kd v_hat + G; after it the
+        computed-torque law tau_k = M(x) a + B<v_hat, v_hat> + C v_hat^2 + G with
+        a = a_d + kd (v_d - v_hat) + kp (x_d - x), i.e. ``model.inverse_dynamics(x, v_hat, a)``
+        (tau_d = 0), evaluated through ``model.at`` like FiniteTimeController.  u_k: (7).
+        """
+        P = self.params
+        model = self.model
+        if not self.started:
+            self.x_hold = list(x)  # committed by advance(): output() may be called again at t_0
+        self.vobs.correct(x)
+        vh = self.vobs.v_hat
+
+        _, (m22, m23, m33), p, _, (h2, h3) = model.at(x[2], vh[1], vh[2])
+        p11, p22, p23, p33 = p
+        if t < P.t_switch - 1e-9:  # (16), as FiniteTimeController: 1 ns slack for float-sum clocks
+            xh0 = self.x_hold
+            kp, kd = P.hold_kp, P.hold_kd
+            tau = [kp[j] * (xh0[j] - x[j]) - kd[j] * vh[j] for j in range(3)]
+            tau[0] += model.weight
+        else:                      # computed torque: inverse dynamics (1) at (x, v_hat, a), tau_d = 0
+            kp, kd = P.kp, P.kd
+            a0 = ad[0] + kd[0] * (vd[0] - vh[0]) + kp[0] * (xd[0] - x[0])
+            a1 = ad[1] + kd[1] * (vd[1] - vh[1]) + kp[1] * (xd[1] - x[1])
+            a2 = ad[2] + kd[2] * (vd[2] - vh[2]) + kp[2] * (xd[2] - x[2])
+            tau = [model.m11 * a0 + model.weight, (m22 * a1 + m23 * a2) + h2, (m23 * a1 + m33 * a2) + h3]
+        u = saturate(tau, P.u_upper, P.u_lower)                   # (7)
+        # the observer's known acceleration: f(x, v_hat) + M^-1 u (Remark 1), as FiniteTimeController
+        f = [-p11 * model.weight, -(p22 * h2 + p23 * h3), -(p23 * h2 + p33 * h3)]
+        pu = [p11 * u[0], p22 * u[1] + p23 * u[2], p23 * u[1] + p33 * u[2]]
+        self.u, self.tau = u, tau
+        self._cache = (list(x), f, pu)
+        return u
+
+    def advance(self, h):
+        """Commit the sample t_k and move the observer to t_k + h with u_k held."""
+        x, f, pu = self._cache
+        self.vobs.predict(h, x, f, pu, self.model)
+        self.started = True
+        self._cache = None

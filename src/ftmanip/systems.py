@@ -1,0 +1,157 @@
+"""The systems: one description each of the components (an FMU and its parameters) and their
+connections, over the scenarios of ftmanip.scenarios.
+
+Everything else derives from here: the SSD/SSV sources and archives (ftmanip.ssp), the FMUs to
+build (:data:`FMU_NAMES`), the ClosedLoop container (ftmanip.container), the in-process reference
+loop (ftmanip.reference) and its result columns.  Adding a component, or swapping one, is a
+change here and in the component's own folder.
+
+=============================  ==============================================================
+``Manipulator_paper``          Section V as printed (see ftmanip.scenarios.PAPER for what that is)
+``Manipulator_corrected``      the corrected design (E1-E7)
+``Manipulator_baseline``       the same plant and reference under computed-torque PD control
+``Manipulator_encoder``        the corrected design fed by a quantizing encoder (2^18 counts per
+                               revolution, 1 um for the prismatic joint)
+=============================  ==============================================================
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+from .baseline import ComputedTorqueParams
+from .encoder import EncoderParams
+from .parameters import flatten
+from .scenarios import CORRECTED, PAPER, Scenario
+
+
+@dataclass(frozen=True)
+class Component:
+    """A component of a system: its name (the SSD's, a column prefix), its FMU and its parameters
+    (a ftmanip.parameters.Parameters instance; every field is bound in the SSP)."""
+
+    name: str
+    fmu: str
+    params: object
+
+
+@dataclass(frozen=True)
+class SystemDescription:
+    """Components, connections ``(start component, start variable, end component, end variable)``,
+    and the experiment: ``step`` (the communication step) and ``stop_time``."""
+
+    name: str
+    components: tuple
+    connections: tuple
+    scenario: Scenario
+    description: str
+
+    @property
+    def step(self) -> float:
+        return self.scenario.step
+
+    @property
+    def stop_time(self) -> float:
+        return self.scenario.stop_time
+
+    def component(self, name: str) -> Component:
+        for c in self.components:
+            if c.name == name:
+                return c
+        raise KeyError(name)
+
+    def fmus(self) -> dict[str, str]:
+        """{component: FMU name}, in declaration order."""
+        return {c.name: c.fmu for c in self.components}
+
+    def parameters(self) -> dict[str, dict[str, object]]:
+        """{component: {FMU variable: value}}: every parameter bound in the SSV of each component."""
+        return {c.name: flatten(c.params) for c in self.components}
+
+
+def joints(*wires) -> tuple:
+    """Connections of 3-vectors: ``(a, "x", b)`` -> a.x[j] -> b.x[j]; ``(a, "y", b, "x")`` -> a.y[j] -> b.x[j]."""
+    out = []
+    for w in wires:
+        a, va, b = w[:3]
+        vb = w[3] if len(w) > 3 else va
+        out += [(a, f"{va}[{j}]", b, f"{vb}[{j}]") for j in (1, 2, 3)]
+    return tuple(out)
+
+
+def _shared(cls, source) -> dict:
+    """The fields of ``source`` that the parameter class ``cls`` also declares."""
+    names = {f.name for f in dataclasses.fields(cls)}
+    return {f.name: getattr(source, f.name) for f in dataclasses.fields(source) if f.name in names}
+
+
+REFERENCE = joints(("trajectory", "xd", "controller"), ("trajectory", "vd", "controller"),
+                   ("trajectory", "ad", "controller"))
+
+
+def closed_loop(scenario: Scenario, controller: Component | None = None, sensor: Component | None = None,
+                name: str | None = None, what: str = "") -> SystemDescription:
+    """trajectory -> controller <-> plant, the sensor (if any) between plant.x and controller.x."""
+    controller = controller or Component("controller", "FiniteTimeController", scenario.controller)
+    comps = [Component("plant", "Manipulator3DOF", scenario.plant), controller,
+             Component("trajectory", "ReferenceTrajectory", scenario.trajectory)]
+    if sensor is None:
+        feedback = joints(("plant", "x", "controller"))
+    else:
+        comps.insert(1, sensor)
+        feedback = joints(("plant", "x", sensor.name), (sensor.name, "y", "controller", "x"))
+    name = name or f"Manipulator_{scenario.name}"
+    text = (f"3-DOF P-R-R manipulator (Chen et al. 2018) {what or 'with the finite-time sliding-mode controller'}, "
+            f"scenario {scenario.name!r} of ftmanip.scenarios (generated from ftmanip.systems)")
+    return SystemDescription(name, tuple(comps), REFERENCE + feedback + joints(("controller", "u", "plant")),
+                             scenario, text)
+
+
+# computed-torque PD with the corrected scenario's observer, hold and actuator limits
+BASELINE_CONTROLLER = ComputedTorqueParams(**_shared(ComputedTorqueParams, CORRECTED.controller))
+# 2^18 counts per revolution on joints 2, 3; 1 um per count on the prismatic joint 1
+ENCODER = EncoderParams(resolution=(1e-6, 2 * math.pi / 2**18, 2 * math.pi / 2**18))
+
+SYSTEMS = {s.name: s for s in (
+    closed_loop(PAPER),
+    closed_loop(CORRECTED),
+    closed_loop(CORRECTED, Component("controller", "ComputedTorqueController", BASELINE_CONTROLLER),
+                name="Manipulator_baseline", what="with computed-torque PD control (the baseline)"),
+    closed_loop(CORRECTED, sensor=Component("encoder", "Encoder", ENCODER), name="Manipulator_encoder",
+                what="with the finite-time controller fed by a quantizing encoder"),
+)}
+
+# every FMU some system uses, in first-use order: what ``ftmanip build`` builds
+FMU_NAMES = tuple(dict.fromkeys(c.fmu for s in SYSTEMS.values() for c in s.components))
+
+
+def get(name: str) -> SystemDescription:
+    """A system by its name, with or without the ``Manipulator_`` prefix (``corrected``)."""
+    system = SYSTEMS.get(name) or SYSTEMS.get(f"Manipulator_{name}")
+    if system is None:
+        raise ValueError(f"system = {name!r} is not allowed: must be one of "
+                         f"{', '.join(repr(n.removeprefix('Manipulator_')) for n in SYSTEMS)}")
+    return system
+
+
+def with_params(system: SystemDescription, component: str, **changes) -> SystemDescription:
+    """``system`` with some parameters of one component changed; a nested parameter set (the
+    plant's ``manipulator``, ``disturbance``) takes a dict of its own changes."""
+    comp = system.component(component)
+    params = comp.params
+    plain = {}
+    for k, v in changes.items():
+        if isinstance(v, dict):
+            plain[k] = getattr(params, k).replace(**v)
+        else:
+            plain[k] = v
+    new = Component(comp.name, comp.fmu, params.replace(**plain))
+    return dataclasses.replace(system, components=tuple(new if c.name == component else c for c in system.components))
+
+
+def with_sensor(system: SystemDescription, sensor: Component) -> SystemDescription:
+    """``system`` (without a sensor) with ``sensor`` between plant.x and controller.x."""
+    controller = system.component("controller")
+    return closed_loop(system.scenario, controller, sensor, name=f"{system.name}_{sensor.name}")

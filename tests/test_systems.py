@@ -1,0 +1,84 @@
+"""The system descriptions (ftmanip.systems): every system's co-simulation of FMUs equals its
+in-process reference bit for bit, the encoder is transparent when ideal, and the descriptions
+agree with the FMUs they name."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from fmpy import read_model_description
+
+from ftmanip import reference, ssp
+from ftmanip.build import fmu_path
+from ftmanip.encoder import EncoderParams
+from ftmanip.master import simulate
+from ftmanip.parameters import flatten, unflatten
+from ftmanip.systems import FMU_NAMES, SYSTEMS, Component, get, with_params, with_sensor
+
+T = 1.0  # past the start-up switch (0.25 s): both laws and the observers run
+
+
+@pytest.mark.parametrize("name", ["Manipulator_baseline", "Manipulator_encoder"])
+def test_cosimulation_equals_reference(built, name):
+    system = SYSTEMS[name]
+    co = simulate(ssp.ssp_path(system), stop_time=T)
+    ref = reference.simulate(system, stop_time=T)
+    assert set(ref.dtype.names) <= set(co.dtype.names)
+    assert np.array_equal(co["time"], ref["time"])
+    for c in ref.dtype.names:
+        assert np.array_equal(co[c], ref[c]), c
+
+
+def test_ideal_encoder_is_transparent():
+    """An encoder with zero resolution, noise and delay changes nothing, bit for bit."""
+    corrected = SYSTEMS["Manipulator_corrected"]
+    with_ideal = with_sensor(corrected, Component("encoder", "Encoder", EncoderParams()))
+    a, b = reference.simulate(corrected, stop_time=T), reference.simulate(with_ideal, stop_time=T)
+    for c in a.dtype.names:
+        assert np.array_equal(a[c], b[c]), c
+    assert np.array_equal(b["encoder.y[3]"], b["plant.x[3]"])
+
+
+def test_real_encoder_quantizes_what_the_controller_sees():
+    r = reference.simulate(SYSTEMS["Manipulator_encoder"], stop_time=0.1)
+    q = SYSTEMS["Manipulator_encoder"].component("encoder").params.resolution
+    for j in (1, 2, 3):
+        y, x = r[f"encoder.y[{j}]"], r[f"plant.x[{j}]"]
+        assert np.all(np.abs(y - x) <= q[j - 1] / 2 * (1 + 1e-9))
+        assert np.allclose(y / q[j - 1], np.round(y / q[j - 1]), rtol=0, atol=1e-6)
+        assert np.any(y != x)
+
+
+@pytest.mark.parametrize("name", sorted(SYSTEMS))
+def test_recorded_signals_are_outputs_of_the_fmus(built, name):
+    system = SYSTEMS[name]
+    for comp, var in reference.signals(system):
+        md = read_model_description(str(fmu_path(system.fmus()[comp])))
+        outputs = {v.name for v in md.modelVariables if v.causality == "output"}
+        assert {f"{var}[{j}]" for j in (1, 2, 3)} <= outputs, (comp, var)
+
+
+@pytest.mark.parametrize("name", sorted(SYSTEMS))
+def test_parameters_round_trip_through_their_fmi_names(name):
+    for c in SYSTEMS[name].components:
+        flat = flatten(c.params)
+        assert unflatten(type(c.params), flat.__getitem__) == c.params, c.name
+
+
+def test_fmu_list_and_lookup():
+    assert FMU_NAMES == ("Manipulator3DOF", "FiniteTimeController", "ReferenceTrajectory",
+                         "ComputedTorqueController", "Encoder")
+    assert get("baseline") is SYSTEMS["Manipulator_baseline"]
+    with pytest.raises(ValueError, match="'corrected', 'paper'|'paper', 'corrected'"):
+        get("nonesuch")
+
+
+def test_with_params_changes_one_component_only():
+    corrected = SYSTEMS["Manipulator_corrected"]
+    heavier = with_params(corrected, "plant", manipulator={"m1": 1.1}, friction_viscous=(1.0, 0.0, 0.0))
+    assert heavier.component("plant").params.manipulator.m1 == 1.1
+    assert heavier.component("plant").params.friction_viscous == (1.0, 0.0, 0.0)
+    assert heavier.component("controller") == corrected.component("controller")
+    assert corrected.component("plant").params.manipulator.m1 == 1.0
+    with pytest.raises(ValueError, match="m1 = -1.0 is out of range: must be > 0"):
+        with_params(corrected, "plant", manipulator={"m1": -1.0})
