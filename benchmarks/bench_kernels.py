@@ -2,6 +2,8 @@
 
 1. Pure-Python scalar arithmetic against numpy for the 3x3 dynamics (ftmanip.dynamics).
 2. The plant's RK4 sub-step against scipy's solve_ivp over one communication step (ftmanip.plant).
+3. The plant's right-hand side written out against the same through the model's primitives
+   (forward_dynamics and the disturbance); tests/test_plant.py pins the two together.
 """
 
 import timeit
@@ -35,6 +37,12 @@ def main():
     def rhs(t, y):
         return plant._rhs(t, y, 30.0, 0.5, -0.2)
 
+    y0 = list(plant.y)
+
+    def rhs_via_model():
+        xs, vs = y0[0:3], y0[3:6]
+        return (*vs, *plant.model.forward_dynamics(xs, vs, tau, plant.dist(0.3, xs)))
+
     ctrl = FiniteTimeController(CORRECTED.controller)
     traj = Trajectory()
     ref = traj.evaluate(0.3)
@@ -47,6 +55,8 @@ def main():
         ("forward dynamics, pure Python (ftmanip.dynamics)", best_us(lambda: m.forward_dynamics(x, v, tau, td), 20000)),
         ("forward dynamics, numpy (array build + solve)", best_us(numpy_forward, 5000)),
         ("plant step h = 1e-4 s: one RK4 sub-step (ftmanip.plant)", best_us(lambda: plant.step(0.0, 1e-4, tau), 5000)),
+        ("plant right-hand side, written out (Plant._rhs)", best_us(lambda: rhs(0.3, y0), 20000)),
+        ("plant right-hand side, through the model's forward_dynamics", best_us(rhs_via_model, 20000)),
         ("plant step h = 1e-4 s: solve_ivp RK45 rtol 1e-10", best_us(lambda: solve_ivp(rhs, (0.0, 1e-4), plant.y, rtol=1e-10, atol=1e-12), 50)),
         ("controller sample away from the sliding set: output + advance", best_us(ctrl_sample, 5000)),
         ("trajectory evaluate", best_us(lambda: traj.evaluate(0.3), 20000)),

@@ -57,7 +57,7 @@ def test_defaults_are_the_corrected_scenario_set_up_and_textbook_gains():
     FiniteTimeController; kp = omega_n^2, kd = 2 zeta omega_n with zeta = 1."""
     p, c = ComputedTorqueParams(), CORRECTED.controller
     assert c.velocity_observer == "super-twisting"
-    for name in ("m1", "m2", "m3", "l2", "l3", "g", "sto_L", "discretization", "x_hat0", "v_hat0",
+    for name in ("model", "sto_L", "discretization", "x_hat0", "v_hat0",
                  "t_switch", "hold_kp", "hold_kd", "u_upper", "u_lower"):
         assert getattr(p, name) == getattr(c, name), name
     assert p.u_upper[0] == JOINT1_U_UPPER and p.u_lower[0] == JOINT1_U_LOWER
@@ -229,7 +229,6 @@ def test_explicit_observer_is_the_same_code_path():
     (dict(kd=(math.nan, 40.0, 40.0)), ["kd[1]", "nan", "finite"]),
     (dict(kp=(400.0, 400.0)), ["kp", "2 elements", "3"]),
     (dict(sto_L=(0.0, 1.0, 1.0)), ["sto_L[1]", "> 0"]),
-    (dict(m3=0.0), ["m3", "0", "> 0"]),
     (dict(t_switch=-1.0), ["t_switch", "-1", ">= 0"]),
     (dict(u_lower=(1.0, -1.0, 1.0)), ["u_lower[2]", "-1", ">= 0"]),
     (dict(hold_kd=(1.0, 1.0, math.inf)), ["hold_kd[3]", "inf", "finite"]),

@@ -134,8 +134,6 @@ def test_explicit_switching_terms_chatter_E4():
     (dict(c=1.5), ["c", "1.5", "(0, 1)"]),
     (dict(varpi_x=0.0), ["varpi_x", "0", "(0, 1)"]),
     (dict(xi=1.0), ["xi", "1", "(0, 1)"]),
-    (dict(m2=-1.0), ["m2", "-1", "> 0"]),
-    (dict(l3=0.0), ["l3", "0", "> 0"]),
     (dict(epsilon=0.0), ["epsilon", "> 0"]),
     (dict(gamma=-2.0), ["gamma", "-2", "> 0"]),
     (dict(u_lower=(1.0, -1.0, 1.0)), ["u_lower[2]", "-1", ">= 0"]),

@@ -10,10 +10,10 @@ x -> u); doStep(t_k, h) then advances the velocity observer by h with u_k held.
 from pythonfmu import DefaultExperiment
 
 from ftmanip.baseline import ComputedTorqueController as Law, ComputedTorqueParams
+from ftmanip.fmi.interfaces import CONTROLLER_INPUTS, controller_inputs, controller_outputs, dense
 from ftmanip.fmi.parameters import parameter_variables, unflatten
-from ftmanip.fmi.slave import FtSlave, joints, span
+from ftmanip.fmi.slave import FtSlave, span
 
-_INPUTS = ("x", "xd", "vd", "ad")
 _OUTPUTS = ("u", "tau", "x_hat", "v_hat")
 
 
@@ -23,24 +23,16 @@ class ComputedTorqueController(FtSlave):
     author = "ftmanip"
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=1e-4)
     VARIABLES = [
-        *joints("x", "input", "position", start=0.0, description="measured position of joint {i}"),
-        *joints("xd", "input", "position", start=0.0, description="reference position of joint {i}"),
-        *joints("vd", "input", "velocity", start=0.0, description="reference velocity of joint {i}"),
-        *joints("ad", "input", "acceleration", start=0.0, description="reference acceleration of joint {i}"),
-        *joints("u", "output", "force", description="saturated command of joint {i}, eq (7), applied from t on"),
-        *joints("tau", "output", "force", description="computed torque of joint {i} before saturation (c_tau of (16) "
-                "before t_switch)"),
-        *joints("x_hat", "output", "position", description="velocity observer's position estimate, joint {i}"),
-        *joints("v_hat", "output", "velocity", description="velocity estimate of joint {i}"),
+        *controller_inputs(),
+        *controller_outputs(tau="computed torque of joint {i} before saturation (c_tau of (16) before t_switch)"),
         *parameter_variables(ComputedTorqueParams),
     ]
-    FEEDTHROUGH = {f"{o}[{j}]": [f"{i}[{k}]" for i in _INPUTS for k in (1, 2, 3)]
-                   for o in _OUTPUTS for j in (1, 2, 3)}
+    FEEDTHROUGH = dense(_OUTPUTS)
 
     def setup(self):
         self.law = Law(unflatten(ComputedTorqueParams, self.get))
         VR = self.VR
-        self.inputs = [span(getattr(VR, name)) for name in _INPUTS]
+        self.inputs = [span(getattr(VR, name)) for name in CONTROLLER_INPUTS]
         self.outputs = [span(getattr(VR, name)) for name in _OUTPUTS]
         self.compute_outputs()
 

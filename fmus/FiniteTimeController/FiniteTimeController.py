@@ -9,10 +9,10 @@ feedthrough x -> u, no delay); doStep(t_k, h) then advances every observer state
 from pythonfmu import DefaultExperiment
 
 from ftmanip.controller import ControllerParams, FiniteTimeController as Law
+from ftmanip.fmi.interfaces import controller_inputs, controller_outputs, dense
 from ftmanip.fmi.parameters import parameter_variables, unflatten
 from ftmanip.fmi.slave import FtSlave, joints, span as _span
 
-_INPUTS = ("x", "xd", "vd", "ad")
 _OUTPUTS = ("u", "tau", "x_hat", "v_hat", "taud_hat", "s", "omega")
 
 
@@ -22,22 +22,15 @@ class FiniteTimeController(FtSlave):
     author = "ftmanip"
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=1e-4)
     VARIABLES = [
-        *joints("x", "input", "position", start=0.0, description="measured position of joint {i}"),
-        *joints("xd", "input", "position", start=0.0, description="reference position of joint {i}"),
-        *joints("vd", "input", "velocity", start=0.0, description="reference velocity of joint {i}"),
-        *joints("ad", "input", "acceleration", start=0.0, description="reference acceleration of joint {i}"),
-        *joints("u", "output", "force", description="saturated command of joint {i}, eq (7), applied from t on"),
-        *joints("tau", "output", "force", description="command of joint {i} before saturation, (12) or c_tau of (16)"),
-        *joints("x_hat", "output", "position", description="velocity observer's position estimate, joint {i}"),
-        *joints("v_hat", "output", "velocity", description="velocity estimate of joint {i}"),
+        *controller_inputs(),
+        *controller_outputs(tau="command of joint {i} before saturation, (12) or c_tau of (16)"),
         *joints("taud_hat", "output", "force", description="filtered disturbance estimate of joint {i}"),
         *joints("s", "output", "none", description="sliding variable s = w + Phi + tau_s of (11)/(22), joint {i} "
                 "(no unit: as printed it adds w, a velocity, to tau_s, an acceleration)"),
         *joints("omega", "output", "velocity", description="disturbance-observer variable w = z - e_v of (9), joint {i}"),
         *parameter_variables(ControllerParams),
     ]
-    FEEDTHROUGH = {f"{o}[{j}]": [f"{i}[{k}]" for i in _INPUTS for k in (1, 2, 3)]
-                   for o in _OUTPUTS for j in (1, 2, 3)}
+    FEEDTHROUGH = dense(_OUTPUTS)
     # only u is connected; the diagnostics are published when read (recording), not every step
     LAZY_OUTPUTS = tuple(f"{o}[{j}]" for o in _OUTPUTS[1:] for j in (1, 2, 3))
 

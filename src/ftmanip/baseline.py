@@ -56,7 +56,7 @@ from dataclasses import dataclass
 from .controller import DISCRETIZATIONS, saturate
 from .dynamics import ManipulatorModel, ManipulatorParams
 from .observers import ImplicitSuperTwistingObserver, SuperTwistingObserver
-from .parameters import Parameters, param
+from .parameters import Parameters, nested, param
 
 # the corrected scenario's joint 1 limits (scenarios.JOINT1_U_UPPER / _LOWER, E3), repeated rather
 # than imported so that scenarios.py may import this module (tests/test_baseline.py checks them)
@@ -76,12 +76,7 @@ class ComputedTorqueParams(Parameters):
     kp = omega_n^2, kd = 2 zeta omega_n with omega_n = 20 rad/s, zeta = 1 (module docstring)."""
 
     # internal model (the plant's, eq (4))
-    m1: float = param(1.0, unit="kg", **_POSITIVE, description="internal model: mass of link 1", eq="(4)")
-    m2: float = param(1.0, unit="kg", **_POSITIVE, description="internal model: mass of link 2", eq="(4)")
-    m3: float = param(1.0, unit="kg", **_POSITIVE, description="internal model: mass of link 3", eq="(4)")
-    l2: float = param(0.2, unit="m", **_POSITIVE, description="internal model: length of link 2", eq="(4)")
-    l3: float = param(0.2, unit="m", **_POSITIVE, description="internal model: length of link 3", eq="(4)")
-    g: float = param(9.81, unit="m/s2", min=0.0, description="internal model: gravity", eq="(3)")
+    model: ManipulatorParams = nested(ManipulatorParams, "internal model: ")
     # PD gains of the error dynamics e'' + kd e' + kp e = 0
     kp: tuple = param((OMEGA_N ** 2,) * 3, quantity="1/s2", **_POSITIVE,
                       description="position gain K_P = omega_n^2 of the computed-torque law")
@@ -111,7 +106,7 @@ class ComputedTorqueParams(Parameters):
 
     @property
     def manipulator(self) -> ManipulatorParams:
-        return ManipulatorParams(self.m1, self.m2, self.m3, self.l2, self.l3, self.g)
+        return self.model
 
 
 class ComputedTorqueController:

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 from .dynamics import ManipulatorModel, ManipulatorParams
 from .observers import (DisturbanceObserver, ImplicitDisturbanceObserver, ImplicitSuperTwistingObserver,
                         PaperVelocityObserver, SuperTwistingObserver, implicit_sgn_step, sgn)
-from .parameters import Parameters, param
+from .parameters import Parameters, nested, param
 
 _copysign = math.copysign
 _sqrt = math.sqrt
@@ -51,12 +51,7 @@ class ControllerParams(Parameters):
     """
 
     # internal model (the plant's, eq (4))
-    m1: float = param(1.0, unit="kg", min=0.0, min_open=True, description="internal model: mass of link 1", eq="(4)")
-    m2: float = param(1.0, unit="kg", min=0.0, min_open=True, description="internal model: mass of link 2", eq="(4)")
-    m3: float = param(1.0, unit="kg", min=0.0, min_open=True, description="internal model: mass of link 3", eq="(4)")
-    l2: float = param(0.2, unit="m", min=0.0, min_open=True, description="internal model: length of link 2", eq="(4)")
-    l3: float = param(0.2, unit="m", min=0.0, min_open=True, description="internal model: length of link 3", eq="(4)")
-    g: float = param(9.81, unit="m/s2", min=0.0, description="internal model: gravity", eq="(3)")
+    model: ManipulatorParams = nested(ManipulatorParams, "internal model: ")
     # sliding surface and control law (11)-(12)
     varpi_x: float = param(0.5, **_UNIT_INTERVAL, description="exponent varpi_x", eq="(11)")
     epsilon: float = param(5.0, unit="1/s", **_POSITIVE, description="gain epsilon of tau_s", eq="(12)")
@@ -104,7 +99,7 @@ class ControllerParams(Parameters):
 
     @property
     def manipulator(self) -> ManipulatorParams:
-        return ManipulatorParams(self.m1, self.m2, self.m3, self.l2, self.l3, self.g)
+        return self.model
 
 
 def saturate(tau, u_upper, u_lower):
@@ -191,9 +186,7 @@ class FiniteTimeController:
         if not self.started:
             # z(0) = e_v(0) + w(0) makes w(0) the parameter omega0; c_tau holds x(0)
             vh0 = self.vobs.v_hat
-            self.dobs.z = [vh0[j] - vd[j] + P.omega0[j] for j in range(3)]
-            if self._implicit:
-                self.dobs.z = [self.dobs.z[j] + vd[j] for j in range(3)]  # zeta = z + v_d
+            self.dobs.start([vh0[j] - vd[j] for j in range(3)], P.omega0, vd)
             self.x_hold = list(x)  # committed by advance(): output() may be called again at t_0
         self.vobs.correct(x)                                      # implicit: uses x_k
         vh = self.vobs.v_hat

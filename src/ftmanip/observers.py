@@ -58,6 +58,10 @@ class DisturbanceObserver(_State):
         self.c = c
         self.z = list(z0)
 
+    def start(self, ev0, w0, vd0=None):
+        """Start from w(0) = w0 at the first sample: z(0) = e_v(0) + w(0)."""
+        self.z = [ev0[j] + w0[j] for j in range(3)]
+
     def estimate(self, ev, f, beta, vd=None):
         """Returns (w, phi_hat) at the sample."""
         k, gamma, c, z = self.k, self.gamma, self.c, self.z
@@ -284,6 +288,10 @@ class ImplicitDisturbanceObserver(_State):
         self.c = c
         self.z = list(z0)  # z predicted for the next sample (before its implicit part)
         self.h = 0.0
+
+    def start(self, ev0, w0, vd0):
+        """Start from w(0) = w0 at the first sample: zeta(0) = z(0) + v_d(0) = e_v(0) + w(0) + v_d(0)."""
+        self.z = [(ev0[j] + w0[j]) + vd0[j] for j in range(3)]
 
     def estimate(self, ev, f, beta, vd):
         """(w_k, phi_hat_k); does not change the state (may be called again at the sample)."""

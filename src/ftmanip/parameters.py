@@ -49,6 +49,12 @@ def param(default, *, description: str, unit: str | None = None, quantity: str |
     return dataclasses.field(default=default, metadata={"ftmanip": meta})
 
 
+def nested(cls, prefix: str = ""):
+    """A field holding a nested parameter set (its FMI names are inlined); ``prefix`` goes in front
+    of its descriptions, e.g. "internal model: " for a controller's copy of the plant's model."""
+    return dataclasses.field(default_factory=cls, metadata={"ftmanip_nested": prefix})
+
+
 def spec(f: dataclasses.Field) -> dict | None:
     """The declaration of a field made with :func:`param`, or None."""
     return f.metadata.get("ftmanip")
@@ -147,21 +153,21 @@ def _nested_type(f, owner):
     return t if _is_params(t) else None
 
 
-def declarations(cls, defaults=None) -> list[Declaration]:
+def declarations(cls, defaults=None, prefix: str = "") -> list[Declaration]:
     """The FMI-level parameters of a :class:`Parameters` dataclass, in field order, with the start
     values of ``defaults`` (an instance; default ``cls()``)."""
     obj = cls() if defaults is None else defaults
     out = []
     for f in dataclasses.fields(cls):
-        nested = _nested_type(f, cls)
-        if nested is not None:
-            out += declarations(nested, getattr(obj, f.name))
+        inner = _nested_type(f, cls)
+        if inner is not None:
+            out += declarations(inner, getattr(obj, f.name), prefix + f.metadata.get("ftmanip_nested", ""))
             continue
         m = spec(f)
         if m is None:
             continue
         value = getattr(obj, f.name)
-        text = m["description"] + (f" ({m['eq']})" if m["eq"] else "")
+        text = prefix + m["description"] + (f" ({m['eq']})" if m["eq"] else "")
         lo = m["min"]
         hi = m["max"]
         if m["choices"] is not None:

@@ -124,7 +124,11 @@ class Plant:
         return self.model.energy(self.y[0:3], self.y[3:6])
 
     def _rhs(self, t, y, u1, u2, u3):
-        """dy/dt of (5): x' = v, v' = M^-1 (u - B<v,v> - C v^2 - G - tau_d(t, x))."""
+        """dy/dt of (5): x' = v, v' = M^-1 (u - B<v,v> - C v^2 - G - tau_d(t, x)).
+
+        Written out rather than through ``model.forward_dynamics`` and the disturbance: about half
+        the cost per call, four calls per RK4 sub-step, which is some 2 us of a 25 us macro step
+        (``python benchmarks/bench_kernels.py``); tests/test_plant.py pins the two together."""
         x1, x2, x3, v1, v2, v3 = y
         d = self.dist
         base = d.dist_offset + d.dist_amp * _sin(d.dist_freq * t)
