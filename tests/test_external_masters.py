@@ -58,20 +58,20 @@ def ecos(ssp):
 
 
 @pytest.fixture(scope="module")
-def fmpy_init(ssp):
-    return _run("fmpy", ssp, initial_outputs=True)
+def fmpy(ssp):
+    return _run("fmpy", ssp)
 
 
-@pytest.mark.parametrize("engine", ["libcosim", "ecos", "fmpy_init"])
+@pytest.mark.parametrize("engine", ["libcosim", "ecos", "fmpy"])
 def test_time_labels_and_columns(engine, ours, request):
     r, j = request.getfixturevalue(engine), ours["jacobi"]
     # fmpy has no row at the start time; the others are labelled t_0 + k*h like ours
-    assert np.array_equal(r["time"], j["time"][1:] if engine == "fmpy_init" else j["time"])
+    assert np.array_equal(r["time"], j["time"][1:] if engine == "fmpy" else j["time"])
     # every Real output of every component, named like ours (plus the PARAMS read back)
     assert set(r.dtype.names) == set(j.dtype.names) | set(PARAMS)
 
 
-@pytest.mark.parametrize("engine", ["libcosim", "ecos", "fmpy_init"])
+@pytest.mark.parametrize("engine", ["libcosim", "ecos", "fmpy"])
 def test_parameter_bindings_applied(engine, request):
     """The FMU defaults are the paper's limits (u_upper[1] = 80, u_lower[1] = 60); the SSV binds
     the corrected 224 / 163.  Read back, and visible in the joint-1 command."""
@@ -79,7 +79,7 @@ def test_parameter_bindings_applied(engine, request):
     assert np.all(r["controller.u_upper[1]"] == 224.0) and np.all(r["controller.u_lower[1]"] == 163.0)
     assert np.max(np.abs(r["controller.u[1]"])) > 80.0
     assert np.max(r["controller.u[1]"]) <= 224.0 and np.min(r["controller.u[1]"]) >= -224.0
-    if engine != "fmpy_init":
+    if engine != "fmpy":
         assert r["controller.u[1]"][0] == -163.0      # -u_lower[1] at t = 0 (fmpy has no t = 0 row)
 
 
@@ -93,12 +93,6 @@ def test_libcosim_is_our_jacobi(ours, libcosim):
     assert dmax(libcosim, j, "trajectory.xd") < 1e-14   # a few ulps of sin(8 t)
 
 
-def test_ecos_is_fmpy_with_initial_outputs(ecos, fmpy_init):
-    """Same Jacobi, same float clock, same parameters (Booleans included): identical numbers."""
-    for s in ("plant.x", "plant.v", "controller.u", "controller.taud_hat", "trajectory.xd"):
-        assert dmax(fmpy_init, ecos, s) == 0.0, s
-
-
 def test_ecos_is_our_jacobi(ours, ecos):
     """Measured 1.3e-12 / 5.7e-12 / 1.1e-8 (x / v / u over 1 s): Ecos' float-sum clock (it reads
     0.2499999999999888 at step 2500) differs from ours by ulps; the controller's switch (16) takes
@@ -109,12 +103,12 @@ def test_ecos_is_our_jacobi(ours, ecos):
     assert dmax(ecos, j, "controller.u") < 1e-6
 
 
-def test_fmpy_starts_from_zero_inputs(ssp, ours, fmpy_init):
-    """fmpy's own semantics: every input 0.0 in the first step (the controller sees x = xd = 0):
-    a different transient, so only the run with the initial outputs propagated compares."""
-    plain = _run("fmpy", ssp)
-    assert np.array_equal(plain["time"], fmpy_init["time"])
-    assert dmax(plain, fmpy_init, "plant.x") > 0.1
+def test_fmpy_starts_from_zero_inputs(ours, fmpy):
+    """fmpy's own semantics: every input is 0.0 in the first step (the controller sees x = xd = 0,
+    the plant u = 0): a different transient from every other engine, on the same clock."""
+    j = ours["jacobi"]
+    assert dmax(fmpy, j, "trajectory.xd") < 1e-11   # relabelled t + h, on its float-sum clock (time += h)
+    assert dmax(fmpy, j, "plant.x") > 1e-3
 
 
 def test_jacobi_engines_vs_our_gauss_seidel(ours, libcosim):

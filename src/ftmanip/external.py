@@ -30,6 +30,7 @@ import shutil
 import sys
 import tempfile
 import time as _time
+import zipfile
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -126,11 +127,36 @@ def _prepare(ssp, stop_time, step, output_interval, extra=()) -> _Run:
         system.close()
 
 
-def run_fmpy_ssp(ssp, stop_time=None, step=None, output_interval=1e-3, extra=(), initial_outputs=False):
-    """fmpy.ssp.simulation.simulate_ssp with the SSV bindings applied; rows relabelled t + h.
+def _recording_copy(run: _Run, dest: Path) -> Path:
+    """A copy of the SSP whose components declare every recorded variable as an output connector
+    (left unconnected): fmpy's simulate_ssp records connectors only, and reads each output
+    connector after every step.  The parameters to read back are declared so too; only fmpy reads
+    this copy."""
+    from lxml import etree
 
-    fmpy starts every input at 0.0; ``initial_outputs=True`` instead sets each connected input to
-    its source's initial output before the first step (what libcosim, ecos and ftmanip do)."""
+    from .ssp import NS
+
+    with zipfile.ZipFile(run.path) as zin, zipfile.ZipFile(dest, "w", zipfile.ZIP_DEFLATED) as zout:
+        for info in zin.infolist():
+            data = zin.read(info)
+            if info.filename == "SystemStructure.ssd":
+                root = etree.fromstring(data)
+                for comp in root.iterfind("ssd:System/ssd:Elements/ssd:Component", NS):
+                    conns = comp.find("ssd:Connectors", NS)
+                    have = {c.get("name") for c in conns}
+                    for name in run.record.get(comp.get("name"), ()):
+                        if name not in have:
+                            c = etree.SubElement(conns, f"{{{NS['ssd']}}}Connector", name=name, kind="output")
+                            etree.SubElement(c, f"{{{NS['ssc']}}}Real")
+                data = etree.tostring(root, xml_declaration=True, encoding="UTF-8")
+            zout.writestr(info, data)
+    return dest
+
+
+def run_fmpy_ssp(ssp, stop_time=None, step=None, output_interval=1e-3, extra=()):
+    """fmpy.ssp.simulation.simulate_ssp (its public API) with the SSV bindings passed as its
+    parameter set; rows relabelled t + h.  fmpy starts every input at 0.0 and records a row after
+    each step, labelled with the step's start time."""
     sim = _import("fmpy.ssp.simulation", "fmpy")
     from fmpy.ssp.ssd import Parameter, ParameterSet
 
@@ -139,38 +165,18 @@ def run_fmpy_ssp(ssp, stop_time=None, step=None, output_interval=1e-3, extra=(),
     pset = ParameterSet(name="default", parameters=[
         Parameter(name=f"{c}.{p}", type=typ, value=val)
         for c, ps in run.parameters.items() for p, (typ, val) in ps.items()])
-    seen = {c: [] for c in run.record}
-    comps = {}
-    feeds = {dst: src for src, dst in run.drives.items()} if initial_outputs else {}
-    original = sim.do_step, sim.instantiate_fmu
-
-    def instantiate_fmu(component, *args, **kwargs):
-        original[1](component, *args, **kwargs)
-        comps[component.name] = component
-
-    def do_step(component, t, h):   # fmpy records only SSD connectors: read every recorded variable
-        if feeds:   # first step of the run: all FMUs are initialized and none has stepped yet
-            values = {dst: sim.get_value(comps[src[0]], src[1]) for dst, src in feeds.items()}
-            for comp in comps.values():
-                for con in comp.connectors:
-                    con.value = values.get((comp.name, con.name), con.value)
-            feeds.clear()
-        original[0](component, t, h)
-        seen[component.name].append(component.fmu.getReal(run.vrs[component.name]))
-
-    sim.do_step, sim.instantiate_fmu = do_step, instantiate_fmu
-    try:   # stop half a step early: fmpy loops "while time < stop" with time += h (float overshoot)
-        res = sim.simulate_ssp(str(run.path), start_time=run.start, stop_time=run.label(run.n) - run.h / 2,
+    with tempfile.TemporaryDirectory(prefix="ftmanip-fmpy-") as tmp:
+        copy = _recording_copy(run, Path(tmp) / run.path.name)
+        # stop half a step early: fmpy loops "while time < stop" with time += h (float overshoot)
+        res = sim.simulate_ssp(str(copy), start_time=run.start, stop_time=run.label(run.n) - run.h / 2,
                                step_size=run.h, parameter_set=pset)
-    finally:
-        sim.do_step, sim.instantiate_fmu = original
-    if len(res) != run.n or any(res[f"{c}.{v}"][-1] != seen[c][-1][i]
-                                for c, names in run.record.items() for i, v in enumerate(names)
-                                if f"{c}.{v}" in res.dtype.names):
-        raise RuntimeError("fmpy simulate_ssp: recorded values do not match its own result")
+    if len(res) != run.n:
+        raise RuntimeError(f"fmpy simulate_ssp returned {len(res)} rows, expected {run.n}")
+    names = [f"{c}.{v}" for c, vs in run.record.items() for v in vs]  # fmpy names columns "component.connector"
     table = run.table(first_row=False)
     for k in range(run.every, run.n + 1, run.every):   # fmpy row k-1 (labelled t_{k-1}) is t_k
-        table.record(run.label(k), [x for c in run.record for x in seen[c][k - 1]])
+        row = res[k - 1]
+        table.record(run.label(k), [float(row[n]) for n in names])
     return table.result()
 
 
@@ -262,7 +268,7 @@ def _own_tmpdir():
 
 RUNNERS = {"fmpy": run_fmpy_ssp, "libcosim": run_libcosim, "ecos": run_ecos}
 # compare() rows: name -> (runner, keyword arguments)
-VARIANTS = {"fmpy": (run_fmpy_ssp, {}), "fmpy initial_outputs": (run_fmpy_ssp, {"initial_outputs": True}),
+VARIANTS = {"fmpy": (run_fmpy_ssp, {}),
             "libcosim": (run_libcosim, {}), "ecos": (run_ecos, {})}
 
 
