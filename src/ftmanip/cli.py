@@ -14,7 +14,8 @@ EXAMPLES = {
     "plot": "ftmanip plot results/reference.csv --output results/figures",
     "study": "ftmanip study ablation",
     "build": "ftmanip build",
-    "run": "ftmanip run --output results/corrected.csv --plot results/figures",
+    "run": "ftmanip run --output results/corrected.csv --plot results/figures\n"
+           "  ftmanip run --replace controller=My.fmu --set plant.m1=1.2 --output results/mine.csv",
     "validate": "ftmanip validate fmus/Manipulator3DOF.fmu ssp/Manipulator_corrected.ssp",
 }
 
@@ -105,6 +106,18 @@ def parser() -> argparse.ArgumentParser:
               "algorithm and write the results as CSV.")
     ru.add_argument("ssp", nargs="?", help="the .ssp file (default: ssp/Manipulator_corrected.ssp)")
     _run_options(ru, "the SSP's", "results/corrected.csv")
+    ru.add_argument("--replace", action="append", default=[], metavar="COMPONENT=FMU",
+                    help="run COMPONENT with another FMU (connections kept by connector name); repeatable")
+    ru.add_argument("--set", action="append", default=[], metavar="COMPONENT.VARIABLE=VALUE",
+                    help="override a parameter or an input's start value, after the SSP's bindings; repeatable")
+    ru.add_argument("--set-file", action="append", default=[], metavar="SSV",
+                    help="an SSV whose parameters (named component.variable) override the SSP's; repeatable")
+    ru.add_argument("--no-feedthrough", action="append", default=[], metavar="COMPONENT",
+                    help="declare that COMPONENT's outputs do not depend directly on its inputs (for FMUs that "
+                         "declare no dependencies); repeatable")
+    ru.add_argument("--describe", action="store_true",
+                    help="print the system (components, connections, parameters and where each value comes from) "
+                         "and exit")
 
     v = _sub(subs, "validate", "validate FMUs and SSPs",
              "Check FMUs (fmpy validate, fmutool -check, ftmanip's own checks) and SSPs (XSD schemas, "
@@ -190,36 +203,88 @@ def cmd_build(a):
         print(f"{'built' if built else 'up to date'}: {path}")
 
 
+def _changes(a):
+    """--replace, --set, --set-file and --no-feedthrough as the keyword arguments of simulate()."""
+    from .master import SystemError_, parse_set, read_set_file
+
+    replace = {}
+    for text in a.replace:
+        name, sep, path = text.partition("=")
+        if not sep or not name or not path:
+            raise CliError(f"--replace {text!r}: expected COMPONENT=PATH.fmu, e.g. controller=My.fmu")
+        if name in replace:
+            raise CliError(f"--replace {name}: given twice")
+        replace[name] = Path(path)
+    try:
+        overrides = [o for f in a.set_file for o in read_set_file(f)] + [parse_set(t) for t in a.set]
+    except SystemError_ as exc:
+        raise CliError(str(exc)) from None
+    return {"replace": replace, "overrides": overrides, "no_feedthrough": list(a.no_feedthrough)}
+
+
+def _write_record(path, record: dict):
+    """The sidecar ``<results>.json``: what ran (SSP, FMUs with GUIDs, parameters and their origins,
+    the experiment), written atomically."""
+    import json
+
+    from .files import atomic_path
+
+    side = Path(f"{path}.json")
+    with atomic_path(side) as tmp:
+        tmp.write_text(json.dumps(record, indent=1, default=str) + "\n")
+    return side
+
+
 def cmd_run(a):
+    from . import __version__
     from .build import build_all
-    from .master import RunStopped, SystemError_, default_ssp, simulate
+    from .master import RunStopped, SystemError_, default_ssp, describe, simulate
 
     ssp = None if a.ssp is None else Path(a.ssp)
-    out = _outputs(a, inputs=[ssp or default_ssp()])
+    changes = _changes(a)
+    out = None if a.describe else _outputs(a, inputs=[ssp or default_ssp(), *changes["replace"].values()])
     if ssp is None:
         for path, built in build_all():
             if built:
                 print(f"built {path}")
         ssp = default_ssp()
+    if a.describe:
+        try:
+            print(describe(ssp, **changes))
+        except SystemError_ as exc:
+            raise CliError(str(exc)) from None
+        return
+    record = {}
     try:
-        result = simulate(ssp, a.stop_time, a.step, a.output_interval, a.algorithm, progress=True)
+        result = simulate(ssp, a.stop_time, a.step, a.output_interval, a.algorithm, progress=True,
+                          provenance=record, **changes)
     except SystemError_ as exc:
         raise CliError(str(exc)) from None
     except RunStopped as exc:
+        record["stopped"] = str(exc)
         if exc.signum is None:  # an FMU error: the run's outcome, written where asked
             if exc.result is not None and len(exc.result):
                 _write(exc.result, out, None)
+                _write_record(out, _run_record(a, record, __version__))
             raise CliError(str(exc)) from None
         from .interrupt import exit_code
 
         message = str(exc)
         if exc.result is not None and len(exc.result):
             _write(exc.result, partial_path(out), None)
+            _write_record(partial_path(out), _run_record(a, record, __version__))
             message += f" in {partial_path(out)}; {out} is unchanged"
         raise CliError(message, exit_code(exc.signum)) from None
     _write(result, out, a.plot)
-    if {"plant.x[1]", "trajectory.xd[1]"} <= set(result.dtype.names):
-        _print_summary(result)
+    _write_record(out, _run_record(a, record, __version__))
+    if {"plant.x[1]", "plant.v[1]", "trajectory.xd[1]", "controller.v_hat[1]"} <= set(result.dtype.names):
+        _print_summary(result)  # the manipulator's signals are there (not when a component is swapped for another)
+
+
+def _run_record(a, record, version):
+    changes = _changes(a)
+    return {"ftmanip": version, "command": "ftmanip run", "overrides": [f"{o} ({o.origin})" for o in changes["overrides"]],
+            "no_feedthrough": changes["no_feedthrough"], **record}
 
 
 def cmd_validate(a):

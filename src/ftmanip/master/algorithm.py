@@ -247,7 +247,12 @@ def dependency_order(system: System) -> list[str]:
                 ready.append(m)
     if len(order) != len(names):
         loop = [n for n in names if n not in order]
-        raise ValueError(f"algebraic loop through direct feedthrough between {', '.join(loop)}")
+        undeclared = [n for n in loop if any(d is None for d in system.components[n].feedthrough.values())]
+        why = (f"; {', '.join(undeclared)} declare(s) no output dependencies, which FMI 2.0 reads as every output "
+               "depending on every input" if undeclared else "")
+        raise ValueError(f"algebraic loop through direct feedthrough between {', '.join(loop)}{why}: run it with "
+                         "--algorithm jacobi (the loop then has a one-step delay), or, if you know a component's "
+                         "outputs do not depend on its inputs, declare it with --no-feedthrough COMPONENT")
     return order
 
 

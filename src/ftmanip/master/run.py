@@ -8,7 +8,7 @@ from pathlib import Path
 from ..interrupt import Deferred, name as signal_name
 from ..reference import Progress
 from ..validation import check_recording, positive, sampling
-from .algorithm import GAUSS_SEIDEL, FixedStepAlgorithm, FMUError, Slave
+from .algorithm import GAUSS_SEIDEL, FixedStepAlgorithm, FMUError, Slave, dependency_order
 from .recorder import OutputRecorder
 from .system import load_ssp
 
@@ -31,14 +31,22 @@ class RunStopped(Exception):
 
 
 def simulate(ssp, stop_time=None, step=None, output_interval=None, algorithm=GAUSS_SEIDEL,
-             progress=False, logging_on=True):
+             progress=False, logging_on=True, replace=None, overrides=(), no_feedthrough=(), warn=None,
+             provenance=None):
     """Co-simulate ``ssp``; returns a structured array (``time`` + ``component.variable``).
 
     stop_time and step default to the SSP's DefaultExperiment and OSP FixedStepAlgorithm step;
     output_interval to 1 ms (ftmanip.validation.sampling).  Raises SystemError_ for a bad SSP,
     ValueError for bad options or a run over the size limits, RunStopped on an FMU error or a
     stopping signal (SIGINT, SIGTERM, SIGHUP; with the results so far).  Signals only set a flag
-    while the FMUs are loaded, instantiated and stepped (ftmanip.interrupt)."""
+    while the FMUs are loaded, instantiated and stepped (ftmanip.interrupt).
+
+    Before it runs, the loaded system can be changed (ftmanip.master.overrides): ``replace``
+    {component: FMU path}, ``overrides`` (Override list, applied in order after the SSP's
+    bindings), ``no_feedthrough`` (component names).  ``warn(line)`` gets the warnings;
+    ``provenance``, a dict, is filled with what ran."""
+    from . import overrides as edits
+
     with Deferred() as signals:
         system = load_ssp(ssp)
         slaves = {}
@@ -52,6 +60,10 @@ def simulate(ssp, stop_time=None, step=None, output_interval=None, algorithm=GAU
                                  rec.result() if rec is not None else None, signals.signum)
 
         try:
+            for line in edits.edit(system, replace, overrides, no_feedthrough):
+                (warn or _warn)(line)
+            if provenance is not None:
+                provenance.update(edits.provenance(system))
             t0 = system.start_time
             stop = stop_time if stop_time is not None else system.stop_time
             h = step if step is not None else system.step
@@ -61,6 +73,11 @@ def simulate(ssp, stop_time=None, step=None, output_interval=None, algorithm=GAU
                 raise ValueError(f"{ssp}: no communication step in the SSP: give --step")
             positive("step", h)
             n, every = sampling(stop - t0, h, output_interval, "stop_time - start_time")
+            if provenance is not None:
+                provenance.update(start_time=t0, stop_time=stop, step=h, output_interval=every * h,
+                                  algorithm=algorithm)
+            if algorithm == GAUSS_SEIDEL:
+                dependency_order(system)  # an algebraic loop fails here, before any FMU is instantiated
             columns = sum(1 for c in system.components.values() for v in c.outputs if v.type == "Real")
             check_recording(n // every + 1, columns)
             for name, comp in system.components.items():
@@ -100,6 +117,25 @@ def simulate(ssp, stop_time=None, step=None, output_interval=None, algorithm=GAU
             for s in slaves.values():
                 s.free()
             system.close()
+
+
+def _warn(line: str):
+    import warnings
+
+    warnings.warn(line, RuntimeWarning, stacklevel=3)
+
+
+def describe(ssp, replace=None, overrides=(), no_feedthrough=()) -> str:
+    """The system of ``ssp`` after the same changes :func:`simulate` takes, as Markdown tables
+    (ftmanip.master.overrides.describe), with the warnings first."""
+    from . import overrides as edits
+
+    system = load_ssp(ssp)
+    try:
+        notes = edits.edit(system, replace, overrides, no_feedthrough)
+        return "\n".join([*(f"warning: {n}" for n in notes), *([""] if notes else []), edits.describe(system)])
+    finally:
+        system.close()
 
 
 def default_ssp() -> Path:

@@ -33,6 +33,9 @@ class Variable:
     type: str
     causality: str
     variability: str
+    start: object = None
+    min: float | None = None
+    max: float | None = None
 
 
 @dataclass
@@ -44,7 +47,8 @@ class Component:
     model_description: object
     variables: dict = field(default_factory=dict)       # name -> Variable
     parameters: dict = field(default_factory=dict)      # name -> (type, python value)
-    feedthrough: dict = field(default_factory=dict)     # output name -> set of input names
+    feedthrough: dict = field(default_factory=dict)     # output name -> set of input names (None: all)
+    origins: dict = field(default_factory=dict)         # parameter name -> where its value came from
 
     @property
     def outputs(self):
@@ -185,7 +189,17 @@ def references(root):
         yield kind, label, el.get("source")
 
 
-def _feedthrough(md) -> dict:
+def variables_of(md) -> dict:
+    """name -> Variable of a model description."""
+    def num(x):
+        return None if x is None else float(x)
+
+    return {v.name: Variable(v.name, v.valueReference, v.type, v.causality, v.variability, v.start,
+                             num(getattr(v, "min", None)), num(getattr(v, "max", None)))
+            for v in md.modelVariables}
+
+
+def feedthrough_of(md) -> dict:
     """output name -> names of the inputs it depends on directly (ModelStructure/Outputs)."""
     out = {}
     for unknown in md.outputs:
@@ -275,9 +289,8 @@ def load_ssp(path, max_bytes: int = MAX_EXTRACT_BYTES) -> System:
                 unzip = Path(extract(str(fmu), unzipdir=str(workdir / str(index))))
             except Exception as exc:  # fmpy refuses entry names with drive letters or a leading '/'
                 raise SystemError_(f"{where}: {el.source}: {' '.join(str(exc).split())}") from None
-            variables = {v.name: Variable(v.name, v.valueReference, v.type, v.causality, v.variability)
-                         for v in md.modelVariables}
-            comp = Component(el.name, el.source, fmu, unzip, md, variables, feedthrough=_feedthrough(md))
+            variables = variables_of(md)
+            comp = Component(el.name, el.source, fmu, unzip, md, variables, feedthrough=feedthrough_of(md))
             for c in el.connectors:
                 var = variables.get(c.name)
                 if var is None:
@@ -300,6 +313,7 @@ def load_ssp(path, max_bytes: int = MAX_EXTRACT_BYTES) -> System:
                                                f"and in {origin})")
                         bound[pname] = origin
                         comp.parameters[pname] = (var.type, _convert(prm, var, el.name))
+                        comp.origins[pname] = f"SSV {origin}" if binding.source else "the SSD"
             components[el.name] = comp
 
         connections = []
