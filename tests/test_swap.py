@@ -7,7 +7,6 @@ import json
 import subprocess
 import sys
 import textwrap
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -90,7 +89,7 @@ def test_heavier_links_change_the_run_and_are_recorded(built, tmp_path):
         """))
     r = ftmanip("run", "--set-file", ssv, "--set", "plant.m1=1.2", "--stop-time", "0.5", "--output", tmp_path / "h.csv")
     assert r.returncode == 0, r.stderr
-    n = ftmanip("run", "--stop-time", "0.5", "--output", tmp_path / "n.csv")
+    assert ftmanip("run", "--stop-time", "0.5", "--output", tmp_path / "n.csv").returncode == 0
     heavy, nominal = read_csv(str(tmp_path / "h.csv")), read_csv(str(tmp_path / "n.csv"))
     # at t = 0 the energy is (m1 + m2 + m3) g x1 (v0 = 0): the plant ran with the heavier links
     assert heavy["plant.energy"][0] == pytest.approx(nominal["plant.energy"][0] * 3.6 / 3.0, rel=1e-12)

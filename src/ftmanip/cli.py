@@ -17,6 +17,7 @@ EXAMPLES = {
     "run": "ftmanip run --output results/corrected.csv --plot results/figures\n"
            "  ftmanip run --replace controller=My.fmu --set plant.m1=1.2 --output results/mine.csv",
     "validate": "ftmanip validate fmus/Manipulator3DOF.fmu ssp/Manipulator_corrected.ssp",
+    "sweep": "ftmanip sweep studies/masses.toml --output results/masses.parquet --samples 20",
 }
 
 
@@ -85,7 +86,7 @@ def parser() -> argparse.ArgumentParser:
     pl = _sub(subs, "plot", "draw the paper-like figures from a results CSV",
               "Draw Fig. 3 (v_hat vs v), Fig. 4 (taud_hat vs tau_d), Fig. 5 (x vs x_d), the tracking error "
               "on a log scale and the commands u from a results CSV.")
-    pl.add_argument("csv")
+    pl.add_argument("csv", help="a results CSV, or a sweep's .parquet table (error distribution, success map)")
     pl.add_argument("--output", default="results/figures", help="directory for the PNG files")
 
     st = _sub(subs, "study", "run a study of docs/paper-reproduction.md and print its table",
@@ -118,6 +119,19 @@ def parser() -> argparse.ArgumentParser:
     ru.add_argument("--describe", action="store_true",
                     help="print the system (components, connections, parameters and where each value comes from) "
                          "and exit")
+
+    sw = _sub(subs, "sweep", "run many co-simulations of an SSP on a Dask cluster (robustness studies)",
+              "Run the samples of a sweep spec (TOML: the SSP, factors over any parameter, the metrics window), "
+              "each a full co-simulation by the ftmanip master, on a local Dask cluster (one worker process per "
+              "core) or an existing scheduler; one row per sample in Parquet.  Rerunning with the same output "
+              "skips the finished samples; Ctrl-C keeps them.  The spec format: ftmanip.sweep.")
+    sw.add_argument("spec", help="the sweep spec (.toml)")
+    sw.add_argument("--output", required=True, help="Parquet file of the results (one row per sample)")
+    sw.add_argument("--workers", type=int, help="local worker processes (default: one per core)")
+    sw.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler, e.g. tcp://host:8786")
+    sw.add_argument("--samples", type=int, help="random draws per grid point (overrides the spec)")
+    sw.add_argument("--stop-time", type=_positive_float, help="simulated time of each sample (overrides the spec)")
+    sw.add_argument("--csv", action="store_true", help="also write the table as CSV beside the Parquet file")
 
     v = _sub(subs, "validate", "validate FMUs and SSPs",
              "Check FMUs (fmpy validate, fmutool -check, ftmanip's own checks) and SSPs (XSD schemas, "
@@ -182,11 +196,12 @@ def cmd_reference(a):
 
 
 def cmd_plot(a):
-    from .plot import plot_results
+    from .plot import plot_results, plot_sweep
 
     if not Path(a.csv).is_file():
         raise CliError(f"{a.csv}: no such file")
-    for f in plot_results(a.csv, a.output):
+    figures = plot_sweep(a.csv, a.output) if a.csv.endswith(".parquet") else plot_results(a.csv, a.output)
+    for f in figures:
         print(f"wrote {f}")
 
 
@@ -287,6 +302,23 @@ def _run_record(a, record, version):
             "no_feedthrough": changes["no_feedthrough"], **record}
 
 
+def cmd_sweep(a):
+    from . import sweep
+    from .build import build_all
+
+    spec = sweep.load_spec(a.spec, samples=a.samples, stop_time=a.stop_time)
+    if a.workers is not None and a.workers < 1:
+        raise CliError(f"--workers {a.workers} is out of range: must be >= 1")
+    for path, built in build_all():
+        if built:
+            print(f"built {path}")
+    rows = sweep.sweep(spec, a.output, workers=a.workers, scheduler=a.scheduler, csv=a.csv)
+    ok = [r for r in rows if r.get("status") == "ok"]
+    good = sum(bool(r.get("success")) for r in ok)
+    print(f"wrote {a.output} ({len(rows)} samples: {len(ok)} ran, {len(rows) - len(ok)} failed; "
+          f"{good} within the tolerance {spec.tolerance:g})")
+
+
 def cmd_validate(a):
     from .build import validate_paths
 
@@ -303,7 +335,7 @@ def _one_line(exc) -> str:
 
 
 COMMANDS = {"reference": cmd_reference, "plot": cmd_plot, "study": cmd_study, "build": cmd_build,
-            "run": cmd_run, "validate": cmd_validate}
+            "run": cmd_run, "validate": cmd_validate, "sweep": cmd_sweep}
 
 
 def _one_line_warning(message, category, filename, lineno, file=None, line=None):

@@ -114,3 +114,58 @@ def plot_results(csv_or_result, out_dir, prefix: str = "", limits: dict | None =
     }
     return [_joint_figure(out / f"{prefix}{name}.png", t, title, rows)
             for name, (title, rows) in figures.items()]
+
+
+def plot_sweep(path, out_dir) -> list[Path]:
+    """Figures of a sweep table (``ftmanip sweep``): the distribution of the tracking error
+    (log10 of max |x - xd| on the window, failed samples apart), and the success map over the first
+    two factors (or the first factor against the error).  Returns the written paths."""
+    import pyarrow.parquet as pq
+
+    t = pq.read_table(path)
+    rows = t.to_pylist()
+    tol = 1e-2
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    factors = [c for c in t.column_names if c.startswith("factor: ")]
+    ok = [r for r in rows if r.get("status") == "ok"]
+    written = []
+
+    fig = Figure(figsize=(7, 4.5), dpi=DPI)
+    ax = fig.subplots()
+    err = np.array([max(r["tracking_max"], LOG_FLOOR) for r in ok])
+    if len(err):
+        ax.hist(np.log10(err), bins=min(40, max(5, len(err) // 3)), color="C0")
+    ax.axvline(np.log10(tol), color="k", ls="--", lw=0.8, label=f"tolerance {tol:g}")
+    ax.set_xlabel("log10 max |x - x_d| on the window")
+    ax.set_ylabel("samples")
+    ax.set_title(f"{len(ok)} samples ran, {len(rows) - len(ok)} failed, "
+                 f"{sum(bool(r['success']) for r in ok)} within the tolerance")
+    ax.legend(fontsize="small")
+    fig.tight_layout()
+    with atomic_path(out / "sweep_error_distribution.png") as tmp:
+        fig.savefig(tmp, format="png")
+    written.append(out / "sweep_error_distribution.png")
+
+    if factors:
+        fig = Figure(figsize=(7, 5), dpi=DPI)
+        ax = fig.subplots()
+        fx = factors[0]
+        fy = factors[1] if len(factors) > 1 else None
+        for label, sel, style in (("within tolerance", [r for r in ok if r["success"]], dict(color="C2", marker="o")),
+                                  ("outside", [r for r in ok if not r["success"]], dict(color="C3", marker="x")),
+                                  ("failed", [r for r in rows if r.get("status") != "ok"], dict(color="k", marker="s"))):
+            if sel:
+                y = [r[fy] for r in sel] if fy else [max(r.get("tracking_max") or tol, LOG_FLOOR) for r in sel]
+                ax.scatter([r[fx] for r in sel], y, label=label, s=18, **style)
+        ax.set_xlabel(fx.removeprefix("factor: "))
+        ax.set_ylabel(fy.removeprefix("factor: ") if fy else "max |x - x_d| on the window")
+        if not fy:
+            ax.set_yscale("log")
+        ax.legend(fontsize="small")
+        ax.set_title("success map")
+        fig.tight_layout()
+        with atomic_path(out / "sweep_success_map.png") as tmp:
+            fig.savefig(tmp, format="png")
+        written.append(out / "sweep_success_map.png")
+    return written

@@ -72,7 +72,10 @@ def _convert(text: str, var, where: str):
                 raise ValueError(text)
             return v
         if var.type == "Integer":
-            return int(text)
+            v = float(text)
+            if not v.is_integer():
+                raise ValueError(text)
+            return int(v)
         if var.type == "Boolean":
             if text.lower() not in ("true", "false", "1", "0"):
                 raise ValueError(text)

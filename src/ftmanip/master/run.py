@@ -45,78 +45,95 @@ def simulate(ssp, stop_time=None, step=None, output_interval=None, algorithm=GAU
     {component: FMU path}, ``overrides`` (Override list, applied in order after the SSP's
     bindings), ``no_feedthrough`` (component names).  ``warn(line)`` gets the warnings;
     ``provenance``, a dict, is filled with what ran."""
-    from . import overrides as edits
-
     with Deferred() as signals:
         system = load_ssp(ssp)
-        slaves = {}
-        rec = None
-
-        def check_signal(t=None):
-            if signals.signum is not None:
-                when = "before the first step" if t is None else f"at t = {t:.6g} s"
-                kept = "; results up to then kept" if rec is not None and rec.n else ""
-                raise RunStopped(f"interrupted by {signal_name(signals.signum)} {when}{kept}",
-                                 rec.result() if rec is not None else None, signals.signum)
-
         try:
-            for line in edits.edit(system, replace, overrides, no_feedthrough):
-                (warn or _warn)(line)
-            if provenance is not None:
-                provenance.update(edits.provenance(system))
-            t0 = system.start_time
-            stop = stop_time if stop_time is not None else system.stop_time
-            h = step if step is not None else system.step
-            if stop is None:
-                raise ValueError(f"{ssp}: no stop time (no DefaultExperiment stopTime): give --stop-time")
-            if h is None:
-                raise ValueError(f"{ssp}: no communication step in the SSP: give --step")
-            positive("step", h)
-            n, every = sampling(stop - t0, h, output_interval, "stop_time - start_time")
-            if provenance is not None:
-                provenance.update(start_time=t0, stop_time=stop, step=h, output_interval=every * h,
-                                  algorithm=algorithm)
-            if algorithm == GAUSS_SEIDEL:
-                dependency_order(system)  # an algebraic loop fails here, before any FMU is instantiated
-            columns = sum(1 for c in system.components.values() for v in c.outputs if v.type == "Real")
-            check_recording(n // every + 1, columns)
-            for name, comp in system.components.items():
-                check_signal()
-                connected = {c.src_var for c in system.connections if c.src == name}
-                slaves[name] = Slave(comp, logging_on=logging_on, connected=connected)
-            for s in slaves.values():
-                check_signal()
-                s.initialize(t0, stop)
-            check_signal()
-            algo = FixedStepAlgorithm(system, slaves, algorithm)
-            rec = OutputRecorder(slaves, n // every + 1, every)
-            bar = Progress(stop - t0, enabled=progress)
-            t = t0
-            try:
-                k = 0
-                while k < n:
-                    end = min(k + _CHUNK, n)
-                    algo.run(k, end, t0, h, every, rec)
-                    k = end
-                    bar(k * h)
-                    if k < n:
-                        check_signal(t0 + k * h)
-                t = t0 + n * h  # the last point: outputs only
-                full = n % every == 0
-                algo.communicate(t, full)
-                if full:
-                    rec.observe(n, t)
-            except FMUError as exc:
-                raise RunStopped(f"stopped: {exc}", rec.result()) from None
-            finally:
-                bar.close()
-            return rec.result()
-        except FMUError as exc:
-            raise RunStopped(f"stopped: {exc}", None) from None
+            return run_system(system, stop_time, step, output_interval, algorithm, progress, logging_on, replace,
+                              overrides, no_feedthrough, warn, provenance, signals)
         finally:
-            for s in slaves.values():
-                s.free()
             system.close()
+
+
+def run_system(system, stop_time=None, step=None, output_interval=None, algorithm=GAUSS_SEIDEL,
+               progress=False, logging_on=True, replace=None, overrides=(), no_feedthrough=(), warn=None,
+               provenance=None, signals=None):
+    """:func:`simulate` of a loaded system (``load_ssp``), which the changes edit in place: pass
+    ``system.copy()`` to keep the loaded one (a sweep worker loads once and runs many).
+    ``signals``: the ftmanip.interrupt.Deferred in effect (default: one for this run)."""
+    if signals is None:
+        with Deferred() as signals:
+            return run_system(system, stop_time, step, output_interval, algorithm, progress, logging_on, replace,
+                              overrides, no_feedthrough, warn, provenance, signals)
+    from . import overrides as edits
+
+    ssp = system.path
+    slaves = {}
+    rec = None
+
+    def check_signal(t=None):
+        if signals.signum is not None:
+            when = "before the first step" if t is None else f"at t = {t:.6g} s"
+            kept = "; results up to then kept" if rec is not None and rec.n else ""
+            raise RunStopped(f"interrupted by {signal_name(signals.signum)} {when}{kept}",
+                             rec.result() if rec is not None else None, signals.signum)
+
+    try:
+        for line in edits.edit(system, replace, overrides, no_feedthrough):
+            (warn or _warn)(line)
+        if provenance is not None:
+            provenance.update(edits.provenance(system))
+        t0 = system.start_time
+        stop = stop_time if stop_time is not None else system.stop_time
+        h = step if step is not None else system.step
+        if stop is None:
+            raise ValueError(f"{ssp}: no stop time (no DefaultExperiment stopTime): give --stop-time")
+        if h is None:
+            raise ValueError(f"{ssp}: no communication step in the SSP: give --step")
+        positive("step", h)
+        n, every = sampling(stop - t0, h, output_interval, "stop_time - start_time")
+        if provenance is not None:
+            provenance.update(start_time=t0, stop_time=stop, step=h, output_interval=every * h,
+                              algorithm=algorithm)
+        if algorithm == GAUSS_SEIDEL:
+            dependency_order(system)  # an algebraic loop fails here, before any FMU is instantiated
+        columns = sum(1 for c in system.components.values() for v in c.outputs if v.type == "Real")
+        check_recording(n // every + 1, columns)
+        for name, comp in system.components.items():
+            check_signal()
+            connected = {c.src_var for c in system.connections if c.src == name}
+            slaves[name] = Slave(comp, logging_on=logging_on, connected=connected)
+        for s in slaves.values():
+            check_signal()
+            s.initialize(t0, stop)
+        check_signal()
+        algo = FixedStepAlgorithm(system, slaves, algorithm)
+        rec = OutputRecorder(slaves, n // every + 1, every)
+        bar = Progress(stop - t0, enabled=progress)
+        t = t0
+        try:
+            k = 0
+            while k < n:
+                end = min(k + _CHUNK, n)
+                algo.run(k, end, t0, h, every, rec)
+                k = end
+                bar(k * h)
+                if k < n:
+                    check_signal(t0 + k * h)
+            t = t0 + n * h  # the last point: outputs only
+            full = n % every == 0
+            algo.communicate(t, full)
+            if full:
+                rec.observe(n, t)
+        except FMUError as exc:
+            raise RunStopped(f"stopped: {exc}", rec.result()) from None
+        finally:
+            bar.close()
+        return rec.result()
+    except FMUError as exc:
+        raise RunStopped(f"stopped: {exc}", None) from None
+    finally:
+        for s in slaves.values():
+            s.free()
 
 
 def _warn(line: str):

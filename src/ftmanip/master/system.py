@@ -8,6 +8,7 @@ document with lxml (fmpy's own dependency) and fmpy's namespace table.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import posixpath
 import re
@@ -75,11 +76,19 @@ class System:
     stop_time: float | None = None
     step: float | None = None   # OSP FixedStepAlgorithm baseStepSize
     workdir: Path | None = None
+    owns_workdir: bool = True
+
+    def copy(self) -> "System":
+        """A system to edit and run (its parameters, origins and feedthrough are its own) on the same
+        unpacked FMUs; closing it leaves them to the original."""
+        comps = {n: dataclasses.replace(c, parameters=dict(c.parameters), origins=dict(c.origins),
+                                        feedthrough=dict(c.feedthrough)) for n, c in self.components.items()}
+        return dataclasses.replace(self, components=comps, connections=list(self.connections), owns_workdir=False)
 
     def close(self):
-        if self.workdir is not None:
+        if self.workdir is not None and self.owns_workdir:
             shutil.rmtree(self.workdir, ignore_errors=True)
-            self.workdir = None
+        self.workdir = None
 
 
 _OSP = "http://opensimulationplatform.com/SSP/OSPAnnotations"

@@ -1,0 +1,186 @@
+"""ftmanip sweep: the spec, the samples, and real sweeps on Dask (a LocalCluster of worker
+processes, and a scheduler and worker started on localhost)."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pyarrow.parquet as pq
+import pytest
+
+from ftmanip import sweep
+from ftmanip.build import SSP_DIR
+
+BIN = Path(sys.executable).parent
+SPEC = """
+samples = {samples}
+seed = 3
+stop_time = {stop}
+
+[[factor]]
+name = "plant masses"
+variables = ["plant.m1", "plant.m2", "plant.m3"]
+uniform = [0.9, 1.1]
+relative = true
+
+[[factor]]
+variable = "plant.dist_amp"
+grid = [1.0, 2.0]
+"""
+
+
+def write_spec(tmp_path, samples=2, stop=0.3, extra=""):
+    p = tmp_path / "spec.toml"
+    p.write_text(SPEC.format(samples=samples, stop=stop) + extra)
+    return p
+
+
+def cli(*args, timeout=600, **kw):
+    return subprocess.run([sys.executable, "-m", "ftmanip.cli", *map(str, args)], capture_output=True, text=True,
+                          timeout=timeout, **kw)
+
+
+def table(path):
+    return pq.read_table(path)
+
+
+def test_samples_are_reproducible_relative_and_stable(built, tmp_path):
+    spec = sweep.load_spec(write_spec(tmp_path, samples=3))
+    s = sweep.samples(spec)
+    assert len(s) == 6 and [x["id"] for x in s] == list(range(6))
+    assert s == sweep.samples(sweep.load_spec(write_spec(tmp_path, samples=3)))    # reproducible
+    for x in s:
+        f = x["factors"]["plant masses"]
+        assert 0.9 <= f <= 1.1
+        assert x["set"]["plant.m1"] == x["set"]["plant.m2"] == x["set"]["plant.m3"] == f * 1.0  # relative to 1 kg
+        assert x["set"]["plant.dist_amp"] == x["factors"]["plant.dist_amp"]                   # absolute
+    more = sweep.samples(sweep.load_spec(write_spec(tmp_path, samples=5)))
+    assert more[:6] == s          # more draws extend the same sweep: the first samples are unchanged
+    assert sweep.load_spec(write_spec(tmp_path, samples=5)).digest == spec.digest
+
+
+@pytest.mark.parametrize("extra, message", [
+    ("\nbogus = 1\n", "unknown key(s) bogus"),
+    ("\n[[factor]]\nvariable = \"m1\"\ngrid = [1]\n", "factor 3: give variable"),
+    ("\n[[factor]]\nvariable = \"plant.m1\"\nuniform = [2, 1]\n", "needs low < high"),
+    ("\n[[factor]]\nvariable = \"plant.m1\"\ngrid = [1]\nuniform = [1, 2]\n", "exactly one of grid, uniform, normal"),
+])
+def test_bad_specs_are_refused_in_one_line(tmp_path, extra, message):
+    r = cli("sweep", write_spec(tmp_path, extra=extra), "--output", tmp_path / "out.parquet")
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == 1 and len(lines) == 1 and message in lines[0], r.stderr
+    assert not (tmp_path / "out.parquet").exists()
+
+
+def test_local_cluster_sweep_rows_metadata_resume_and_failures(built, tmp_path):
+    spec = write_spec(tmp_path, samples=2, extra='\n[[factor]]\nvariable = "plant.l2"\ngrid = [0.2, -1.0]\n')
+    out = tmp_path / "out.parquet"
+    r = cli("sweep", spec, "--output", out, "--workers", "2", "--csv")
+    assert r.returncode == 0, r.stderr
+    t = table(out)
+    rows = t.to_pylist()
+    assert [x["id"] for x in rows] == list(range(8))
+    bad = [x for x in rows if x["factor: plant.l2"] == -1.0]
+    good = [x for x in rows if x["factor: plant.l2"] == 0.2]
+    assert all(x["status"] == "failed" and "plant.l2" in x["reason"] and "out of the FMU's range" in x["reason"]
+               for x in bad)
+    assert all(x["status"] == "ok" and x["tracking_max"] > 0 and x["peak_u[1]"] > 0 for x in good)
+    meta = t.schema.metadata
+    assert meta[b"ftmanip.sweep.spec"].decode() == spec.read_text()
+    assert all(v for v in json.loads(meta[b"ftmanip.fmu_build_ids"]).values())
+    assert out.with_suffix(".csv").read_text().count("\n") == 9
+    # the same output again with more draws: the 8 finished rows are kept as they were, 4 added
+    r = cli("sweep", spec, "--output", out, "--workers", "1", "--samples", "3")
+    assert r.returncode == 0, r.stderr
+    again = table(out).to_pylist()
+    assert len(again) == 12 and again[:8] == rows
+
+
+def test_output_of_another_sweep_is_refused(built, tmp_path):
+    out = tmp_path / "out.parquet"
+    assert cli("sweep", write_spec(tmp_path, samples=1), "--output", out, "--workers", "1").returncode == 0
+    before = out.read_bytes()
+    r = cli("sweep", write_spec(tmp_path, samples=1, stop=0.2), "--output", out, "--workers", "1")
+    assert r.returncode == 1 and "holds the results of another sweep" in r.stderr
+    assert out.read_bytes() == before
+
+
+def test_ctrl_c_keeps_the_finished_rows(built, tmp_path):
+    spec = write_spec(tmp_path, samples=40, stop=0.5)
+    out = tmp_path / "out.parquet"
+    p = subprocess.Popen([sys.executable, "-m", "ftmanip.cli", "sweep", str(spec), "--output", str(out),
+                          "--workers", "1"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    line = ""
+    while "samples," not in line:          # the first progress line: a row is done
+        assert time.monotonic() < deadline and p.poll() is None
+        line = p.stderr.readline()
+    p.send_signal(signal.SIGINT)
+    _, err = p.communicate(timeout=120)
+    assert p.returncode == 130, err
+    rows = table(out).to_pylist()
+    assert 1 <= len(rows) < 80
+    assert all(x["status"] == "ok" for x in rows)
+
+
+@pytest.fixture
+def scheduler(tmp_path):
+    """``dask scheduler`` and one ``dask worker`` on localhost."""
+    info = tmp_path / "scheduler.json"
+    env = dict(os.environ, DASK_TEMPORARY_DIRECTORY=str(tmp_path / "scratch"))
+    sched = subprocess.Popen([str(BIN / "dask"), "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
+                              "--scheduler-file", str(info)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                             env=env)
+    procs = [sched]
+    try:
+        deadline = time.monotonic() + 60
+        while not info.exists():
+            assert time.monotonic() < deadline and sched.poll() is None
+            time.sleep(0.1)
+        procs.append(subprocess.Popen([str(BIN / "dask"), "worker", "--scheduler-file", str(info), "--nworkers", "1",
+                                       "--nthreads", "1", "--no-dashboard", "--local-directory", str(tmp_path / "w")], stdout=subprocess.DEVNULL,
+                                      stderr=subprocess.DEVNULL, env=env))
+        yield json.loads(info.read_text())["address"]
+    finally:
+        for p in reversed(procs):
+            p.send_signal(signal.SIGINT)
+        for p in reversed(procs):
+            try:
+                p.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                p.kill()
+
+
+def test_sweep_on_an_existing_scheduler(built, tmp_path, scheduler):
+    out = tmp_path / "out.parquet"
+    r = cli("sweep", write_spec(tmp_path, samples=1), "--output", out, "--scheduler", scheduler)
+    assert r.returncode == 0, r.stderr
+    rows = table(out).to_pylist()
+    assert len(rows) == 2 and all(x["status"] == "ok" for x in rows)
+
+
+def test_a_sample_equals_the_same_run_by_hand(built, tmp_path):
+    """The sweep's row is the master's run with the same overrides: the metrics of one sample
+    recomputed from ftmanip.master.simulate."""
+    import numpy as np
+
+    from ftmanip import metrics
+    from ftmanip.master import Override, simulate
+
+    spec = sweep.load_spec(write_spec(tmp_path, samples=1))
+    s = sweep.samples(spec)[1]
+    row = sweep.run_sample(s, str(SSP_DIR / "Manipulator_corrected.ssp"), spec.stop_time, spec.window, spec.tolerance)
+    sweep.release()
+    r = simulate(SSP_DIR / "Manipulator_corrected.ssp", stop_time=spec.stop_time,
+                 overrides=[Override(*k.split(".", 1), repr(v), "test") for k, v in s["set"].items()],
+                 warn=lambda _: None)
+    e = metrics.errors(r)["tracking"]
+    t = r["time"]
+    assert row["tracking_max"] == float(e[t >= t[-1]].max())
+    assert row["peak_u[1]"] == float(np.abs(r["controller.u[1]"][t >= 0.25]).max())
