@@ -317,6 +317,7 @@ def cmd_sweep(a):
     good = sum(bool(r.get("success")) for r in ok)
     print(f"wrote {a.output} ({len(rows)} samples: {len(ok)} ran, {len(rows) - len(ok)} failed; "
           f"{good} within the tolerance {spec.tolerance:g})")
+    print(sweep.summary(rows, spec.tolerance))
 
 
 def cmd_validate(a):

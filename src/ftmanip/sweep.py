@@ -396,3 +396,22 @@ def sweep(spec: Spec, output, workers: int | None = None, scheduler: str | None 
             cluster.close()
         scratch.cleanup()
     return rows
+
+
+def summary(rows: list, tolerance: float) -> str:
+    """A Markdown table of a sweep: samples, failures, the success rate (max |x - xd| on the window
+    <= tolerance) and the tracking error's median, 90th percentile and maximum; then the failure
+    reasons, counted."""
+    ok = [r for r in rows if r.get("status") == "ok"]
+    err = np.array([r["tracking_max"] for r in ok]) if ok else np.array([np.nan])
+    good = sum(bool(r.get("success")) for r in ok)
+    lines = ["| samples | failed | success (<= %g) | median error | 90 %% | max |" % tolerance, "|---|---|---|---|---|---|",
+             f"| {len(rows)} | {len(rows) - len(ok)} | {good}/{len(rows)} ({100 * good / max(len(rows), 1):.0f} %) | "
+             f"{np.median(err):.2e} | {np.quantile(err, 0.9):.2e} | {np.max(err):.2e} |"]
+    reasons = {}
+    for r in rows:
+        if r.get("status") != "ok":
+            reasons[r.get("reason", "")] = reasons.get(r.get("reason", ""), 0) + 1
+    for reason, n in sorted(reasons.items(), key=lambda kv: -kv[1]):
+        lines.append(f"\n{n} failed: {reason}")
+    return "\n".join(lines)

@@ -82,11 +82,25 @@ def _guarded_script(script: Path, build_id: str, impl_module: str) -> str:
     )
 
 
+def built_libpython() -> str | None:
+    """The shared libpython of the Python building the FMU, if it has one (``Py_ENABLE_SHARED``)."""
+    import sysconfig
+
+    libdir, soname = sysconfig.get_config_var("LIBDIR"), sysconfig.get_config_var("INSTSONAME")
+    if not (sysconfig.get_config_var("Py_ENABLE_SHARED") and libdir and soname):
+        return None
+    path = Path(libdir) / soname
+    return str(path) if path.is_file() and '"' not in str(path) and "\\" not in str(path) else None
+
+
 def compile_shim(out: Path) -> Optional[Path]:
     cc = shutil.which(os.environ.get("CC", "gcc")) or shutil.which("cc")
     if cc is None:
         return None
     cmd = [cc, "-std=gnu11", "-O2", "-shared", "-fPIC", "-fvisibility=hidden", "-o", str(out), str(SHIM_SOURCE), "-ldl"]
+    built_with = built_libpython()
+    if built_with:  # the shim's first choice in a host without Python (see ensure_python in the shim)
+        cmd.append(f'-DFTMANIP_BUILT_LIBPYTHON="{built_with}"')
     r = subprocess.run(cmd, capture_output=True, text=True)
     if r.returncode != 0:
         raise RuntimeError(f"compiling the FMI status shim failed:\n{r.stderr}")

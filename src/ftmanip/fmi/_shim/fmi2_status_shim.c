@@ -108,9 +108,64 @@ static void finalize_at_exit(void)
     if (fin) fin();
 }
 
+/* A Python runtime for hosts that have none (fmusim, the FMI Compliance Checker, OMSimulator,
+   Simulink, Dymola): pythonfmu's library needs the CPython API in the process but links no
+   libpython, since in a Python host (fmpy, libcosimpy, ecospy) it uses the host's interpreter. So
+   if the process has no Python, load one with RTLD_GLOBAL before pythonfmu's library:
+   $FTMANIP_LIBPYTHON if set, else the libpython the FMU was built with, else the first
+   libpython3.N.so.1.0 the dynamic loader finds, N = 13 down to 8.  A process that has a Python
+   keeps it: no second libpython is ever loaded into it. */
+#ifndef FTMANIP_BUILT_LIBPYTHON
+#define FTMANIP_BUILT_LIBPYTHON ""
+#endif
+#define FTMANIP_MIN_PYTHON_MINOR 8
+static char python_error[1024];
+
+static int ensure_python(void)
+{
+    if (dlsym(RTLD_DEFAULT, "Py_IsInitialized")) return 1;
+    const char* env = getenv("FTMANIP_LIBPYTHON");
+    const char* which = NULL;
+    void* h = NULL;
+    char name[64];
+    if (env && *env) {
+        which = env;
+        h = dlopen(env, RTLD_NOW | RTLD_GLOBAL);
+        if (!h) {
+            snprintf(python_error, sizeof python_error, "FTMANIP_LIBPYTHON=%s cannot be loaded: %s", env, dlerror());
+            return 0;
+        }
+    } else {
+        if (FTMANIP_BUILT_LIBPYTHON[0]) h = dlopen(which = FTMANIP_BUILT_LIBPYTHON, RTLD_NOW | RTLD_GLOBAL);
+        for (int minor = 13; !h && minor >= FTMANIP_MIN_PYTHON_MINOR; minor--) {
+            snprintf(name, sizeof name, "libpython3.%d.so.1.0", minor);
+            h = dlopen(which = name, RTLD_NOW | RTLD_GLOBAL);
+        }
+        if (!h) {
+            snprintf(python_error, sizeof python_error,
+                     "no CPython >= 3.%d shared library found (tried %s%slibpython3.13 to 3.%d.so.1.0): install "
+                     "one (e.g. apt install libpython3.11) or set FTMANIP_LIBPYTHON to its path",
+                     FTMANIP_MIN_PYTHON_MINOR, FTMANIP_BUILT_LIBPYTHON, FTMANIP_BUILT_LIBPYTHON[0] ? ", " : "",
+                     FTMANIP_MIN_PYTHON_MINOR);
+            return 0;
+        }
+    }
+    const char* (*version)(void) = (const char* (*)(void))dlsym(h, "Py_GetVersion");
+    int major = 0, minor = 0;
+    if (!version || sscanf(version(), "%d.%d", &major, &minor) != 2 || major != 3
+        || minor < FTMANIP_MIN_PYTHON_MINOR) {
+        snprintf(python_error, sizeof python_error,
+                 "%s is Python %.20s: the FMU needs CPython >= 3.%d (set FTMANIP_LIBPYTHON to another)", which,
+                 version ? version() : "of unknown version", FTMANIP_MIN_PYTHON_MINOR);
+        return 0;
+    }
+    return 1;
+}
+
 static void* sym(const char* name)
 {
     if (!lib) {
+        if (!ensure_python()) return NULL;
         Dl_info info;
         char path[4096];
         if (!dladdr((void*)&sym, &info) || !info.dli_fname) return NULL;
@@ -529,9 +584,13 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, 
                                fmi2Boolean, fmi2Boolean);
     F f = (F)sym("fmi2Instantiate");
     if (!f) {
-        if (functions && functions->logger)
-            functions->logger(functions->componentEnvironment, instanceName, fmi2Fatal, "",
-                              "cannot load pythonfmu-export.so next to the FMU binary: %s", dlerror());
+        if (functions && functions->logger) {
+            if (python_error[0])
+                functions->logger(functions->componentEnvironment, instanceName, fmi2Error, "", "%s", python_error);
+            else
+                functions->logger(functions->componentEnvironment, instanceName, fmi2Fatal, "",
+                                  "cannot load pythonfmu-export.so next to the FMU binary: %s", dlerror());
+        }
         return NULL;
     }
     Shim* s = (Shim*)calloc(1, sizeof(Shim));

@@ -1,0 +1,78 @@
+"""Our FMUs in the C importers of ../shared/hosts (fmusim, the FMI Compliance Checker) with no
+setup: no LD_PRELOAD, PYTHONHOME or PYTHONPATH.  The status shim loads a libpython itself when the
+host has none, and never a second one into a host that has a Python."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fmpy.util import read_csv
+
+from ftmanip.build import fmu_path
+from ftmanip.systems import FMU_NAMES
+from test_generic_master import require
+
+HOSTS = Path(__file__).resolve().parents[1].parent / "shared" / "hosts" / "bin"
+CLEAN = {k: v for k, v in os.environ.items() if k not in ("LD_PRELOAD", "PYTHONHOME", "PYTHONPATH", "FTMANIP_LIBPYTHON")}
+
+
+def host(name) -> str:
+    return str(require(HOSTS / name))
+
+
+@pytest.mark.parametrize("name", FMU_NAMES)
+def test_fmusim_runs_each_fmu_and_agrees_with_fmpy(built, tmp_path, name):
+    h = "1e-4"
+    r = subprocess.run([host("fmusim"), "--interface-type", "cs", "--stop-time", "0.3", "--output-interval", h,
+                        "--output-file", str(tmp_path / "fmusim.csv"), str(fmu_path(name))],
+                       env=CLEAN, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stdout + r.stderr
+    p = subprocess.run([str(Path(sys.executable).parent / "fmpy"), "simulate", str(fmu_path(name)), "--stop-time",
+                        "0.3", "--output-interval", h, "--output-file", str(tmp_path / "fmpy.csv")],
+                       capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    a, b = read_csv(str(tmp_path / "fmusim.csv")), read_csv(str(tmp_path / "fmpy.csv"))
+    assert len(a) == len(b) == 3001
+    common = [c for c in b.dtype.names if c in a.dtype.names and c != "time"]
+    assert common
+    for c in common:  # both hosts step with t_{k+1} = t_k + h here: the same numbers
+        assert np.max(np.abs(a[c] - b[c]) / np.maximum(1.0, np.abs(b[c]))) <= 1e-12, c
+
+
+@pytest.mark.parametrize("name", FMU_NAMES)
+def test_compliance_checker_is_clean(built, tmp_path, name):
+    r = subprocess.run([host("fmuCheck.linux64"), "-h", "1e-3", "-s", "0.3", "-o", str(tmp_path / "out.csv"),
+                        str(fmu_path(name))], env=CLEAN, capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    out = r.stdout + r.stderr
+    assert r.returncode == 0, out
+    assert "FMU reported:\n\t0 warning(s) and error(s)" in out, out
+    assert "Checker reported:\n\t0 Warning(s)\n\t0 Error(s)" in out, out
+
+
+def test_no_usable_python_is_an_fmi_error_with_the_fix(built, tmp_path):
+    env = dict(CLEAN, FTMANIP_LIBPYTHON=str(tmp_path / "libpython3.99.so.1.0"))
+    r = subprocess.run([host("fmusim"), "--interface-type", "cs", "--stop-time", "0.01", str(fmu_path("Manipulator3DOF"))],
+                       env=env, capture_output=True, text=True, timeout=120)
+    out = r.stdout + r.stderr
+    assert r.returncode != 0 and r.returncode < 128, out          # an error, not a crash
+    assert f"FTMANIP_LIBPYTHON={tmp_path / 'libpython3.99.so.1.0'} cannot be loaded" in out, out
+
+
+def test_a_python_host_keeps_its_own_interpreter(built):
+    """In a Python process (fmpy) the FMU uses the interpreter that is there: after a run the process
+    maps exactly the libpython it started with (or none, for a static interpreter), though another
+    CPython of the same version may be installed system-wide."""
+    code = ("from fmpy import simulate_fmu\n"
+            "def maps():\n"
+            "    return sorted({ln.split()[-1] for ln in open('/proc/self/maps') if 'libpython' in ln})\n"
+            "before = maps()\n"
+            f"simulate_fmu({str(fmu_path('Manipulator3DOF'))!r}, stop_time=0.001)\n"
+            "print(before == maps() and len(before) <= 1, before)")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.startswith("True"), r.stdout
