@@ -5,8 +5,9 @@ co-simulation alone.
     python benchmarks/bench_sweep.py [--samples 6] [--stop-time 10]
 
 Each sample is the corrected scenario (10 s at h = 1e-4 by default) with the plant masses drawn in
-+-10 %.  The local cluster is started first and timed apart; the overhead is a sample's share of
-the sweep's wall time against one run alone (instantiation and co-simulation of unpacked FMUs).
++-10 %.  The local cluster is started first and timed apart.  "In the worker" is what a sample
+costs where it runs (instantiation, co-simulation, metrics: compare one run alone); the rest of
+a sample's share of the sweep's wall time is scheduling, transfer and writing the table.
 Prints a Markdown table.
 """
 
@@ -40,6 +41,8 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--samples", type=int, default=6, help="samples per worker")
     ap.add_argument("--stop-time", type=float, default=10.0)
+    ap.add_argument("--profiler-on", dest="profiler_off", action="store_false",
+                    help="keep Dask's worker profiler on (ftmanip sweep turns it off)")
     a = ap.parse_args()
     list(build_all())
     system = load_ssp(SSP_DIR / "Manipulator_corrected.ssp")
@@ -55,6 +58,9 @@ def main():
             spec_path.write_text(SPEC.format(n=a.samples * workers, stop=a.stop_time))
             spec = sweep.load_spec(spec_path)
             t0 = time.perf_counter()
+            import dask
+
+            dask.config.set({"distributed.worker.profile.enabled": not a.profiler_off})
             with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
                               local_directory=d) as cluster:
                 start = time.perf_counter() - t0
@@ -68,11 +74,11 @@ def main():
     print(f"vm: {platform.machine()}, {os.cpu_count()} CPUs; {a.stop_time:g} s simulated per sample; one run alone "
           f"(instantiation + co-simulation, FMUs unpacked): {alone:.2f} s\n")
     print("| workers | samples | cluster start (s) | sweep wall (s) | samples per minute | wall x workers per sample (s) "
-          "| in the worker per sample (s) | overhead per sample |")
+          "| in the worker per sample (s) | scheduling and writing per sample |")
     print("|---|---|---|---|---|---|---|---|")
     for w, n, start, wall, rate, per, inw in rows:
         print(f"| {w} | {n} | {start:.1f} | {wall:.1f} | {rate:.1f} | {per:.2f} | {inw:.2f} | "
-              f"{100 * (per - alone) / alone:+.1f} % |")
+              f"{100 * (per - inw) / inw:.1f} % |")
     print(f"\nspeed-up with 2 workers: {rows[1][4] / rows[0][4]:.2f}x (samples per minute, cluster start excluded)")
 
 

@@ -364,7 +364,9 @@ def sweep(spec: Spec, output, workers: int | None = None, scheduler: str | None 
 
     cluster = None
     scratch = tempfile.TemporaryDirectory(prefix="ftmanip-sweep-")  # the local cluster's scratch space
-    dask.config.set({"temporary-directory": scratch.name})
+    # the workers' statistical profiler samples every thread's stack every 10 ms, under the GIL the
+    # FMUs' Python code needs: off (bench_sweep.py measures the difference)
+    dask.config.set({"temporary-directory": scratch.name, "distributed.worker.profile.enabled": False})
     if scheduler is None:
         cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
                                dashboard_address=None, silence_logs=logging.ERROR, local_directory=scratch.name)
