@@ -80,6 +80,13 @@ def ftmanip_guard(expected, resources_dir):
         _ft_sys.path.remove(resources_dir)
         _ft_sys.path.reverse()
     mod = _ft_sys.modules.get("ftmanip")
+    if mod is not None and not _ft_os.path.isdir(_ft_os.path.dirname(_ft_os.path.abspath(getattr(mod, "__file__", "") or "."))):
+        # the copy of an FMU whose unpacked folder is gone (fmpy's simulate_fmu removes it after
+        # the run): its modules cannot import what they import lazily; use this FMU's copy.
+        # Live instances of the other FMU keep the module objects they hold.
+        for name in [n for n in _ft_sys.modules if n == "ftmanip" or n.startswith("ftmanip.")]:
+            del _ft_sys.modules[name]
+        mod = None
     if mod is None:
         import importlib.util as _u
         pkg = _ft_os.path.join(resources_dir, "ftmanip")

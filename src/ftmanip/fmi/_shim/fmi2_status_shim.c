@@ -162,6 +162,42 @@ static int ensure_python(void)
     return 1;
 }
 
+/* Several of our FMUs one after the other in one process: each FMU's Python modules (its slave
+   module, ftmanip, pythonfmu) stay in sys.modules after the host deletes its unpacked folder (fmpy's
+   simulate_fmu does), and pythonfmu then re-reads the slave module from a file that is gone.  Before
+   an instantiation in a process whose Python already runs, drop the entries of those modules whose
+   files no longer exist, so this FMU imports its own copies.  Live instances keep the module
+   objects they hold.  One expression, so nothing is left in __main__. */
+static const char* purge_stale_modules =
+    "(lambda sys, os: [sys.modules.pop(n, None) for n, m in list(sys.modules.items())"
+    " if (n.split('.')[0] in ('ftmanip', 'pythonfmu') or n.endswith('_ftimpl') or n == MODEL)"
+    " and getattr(m, '__file__', None) and not os.path.exists(m.__file__)])"
+    "(__import__('sys'), __import__('os'))";
+
+static void forget_stale_modules(void)
+{
+    int (*initialized)(void) = (int (*)(void))dlsym(RTLD_DEFAULT, "Py_IsInitialized");
+    int (*run)(const char*) = (int (*)(const char*))dlsym(RTLD_DEFAULT, "PyRun_SimpleString");
+    int (*ensure)(void) = (int (*)(void))dlsym(RTLD_DEFAULT, "PyGILState_Ensure");
+    void (*release)(int) = (void (*)(int))dlsym(RTLD_DEFAULT, "PyGILState_Release");
+    Dl_info info;
+    if (!initialized || !run || !ensure || !release || !initialized() || !dladdr((void*)&forget_stale_modules, &info)
+        || !info.dli_fname)
+        return;
+    const char* base = strrchr(info.dli_fname, '/');
+    char model[256], code[1024];
+    snprintf(model, sizeof model, "%s", base ? base + 1 : info.dli_fname);
+    char* dot = strrchr(model, '.');
+    if (dot) *dot = 0;
+    for (char* c = model; *c; c++)
+        if (!(*c == '_' || (*c >= '0' && *c <= '9') || (*c >= 'a' && *c <= 'z') || (*c >= 'A' && *c <= 'Z'))) return;
+    const char* at = strstr(purge_stale_modules, "MODEL");
+    snprintf(code, sizeof code, "%.*s'%s'%s", (int)(at - purge_stale_modules), purge_stale_modules, model, at + 5);
+    int g = ensure();
+    run(code);
+    release(g);
+}
+
 static void* sym(const char* name)
 {
     if (!lib) {
@@ -583,6 +619,7 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, 
     typedef fmi2Component (*F)(fmi2String, fmi2Type, fmi2String, fmi2String, const fmi2CallbackFunctions*,
                                fmi2Boolean, fmi2Boolean);
     F f = (F)sym("fmi2Instantiate");
+    if (f) forget_stale_modules();
     if (!f) {
         if (functions && functions->logger) {
             if (python_error[0])
