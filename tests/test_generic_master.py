@@ -35,7 +35,7 @@ def require(path: Path) -> Path:
     """``path`` if it exists; otherwise skip, or fail under CI (CI=true), where it must be there."""
     if path.exists():
         return path
-    message = f"{path} is missing (the C Reference FMUs beside the checkout)"
+    message = f"{path} is missing (../shared/hosts beside the checkout: the C hosts and Reference FMUs)"
     if os.environ.get("CI") == "true":
         pytest.fail(message + "; CI must provide it", pytrace=False)
     pytest.skip(message)

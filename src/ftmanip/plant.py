@@ -17,6 +17,7 @@ from .parameters import Parameters, param
 
 _sin = math.sin
 _cos = math.cos
+MAX_SUBSTEPS = 10**6  # per step: about 4 s of computing; a larger step is refused, not run for minutes
 
 
 @dataclass(frozen=True)
@@ -155,6 +156,9 @@ class Plant:
         without friction).  The caller's t is used (not an accumulated one) so that every master
         sees the same disturbance times."""
         n = max(1, math.ceil(h / self.substep - 1e-9))
+        if n > MAX_SUBSTEPS:
+            raise ValueError(f"a step of h = {h:g} s needs {n:.3g} RK4 sub-steps of {self.substep:g} s: the limit is "
+                             f"{MAX_SUBSTEPS:.0e} per step (a shorter communication step, or a larger max_step)")
         dt = h / n
         u1 = u[0] - tau_ext[0]  # tau_ext adds to tau_d of (1)
         u2 = u[1] - tau_ext[1]

@@ -55,6 +55,7 @@ __all__ = ["FtSlave", "Var", "vec", "joints", "pairwise", "span", "check_range",
            "Fmi2Status"]
 
 _ISFINITE = math.isfinite
+_INF = math.inf
 
 # The status shim looks the hand-over up by this name in this module (fast_attach in
 # _shim/fmi2_status_shim.c): keep it here.
@@ -195,6 +196,11 @@ class FtSlave(Fmi2Slave):
             self._time = float(start_time)
         except Exception:  # noqa: BLE001 - never let an exception reach the C++ wrapper
             self._time = 0.0
+        if not _ISFINITE(self._time):
+            self._fail(f"fmi2SetupExperiment: startTime = {start_time!r} is out of range: must be finite")
+        elif stop_time is not None and not stop_time >= self._time:
+            self._fail(f"fmi2SetupExperiment: stopTime = {stop_time!r} is out of range: must be >= startTime "
+                       f"= {self._time!r}")
 
     def enter_initialization_mode(self):
         if self._phase == 0:
@@ -248,6 +254,13 @@ class FtSlave(Fmi2Slave):
         return None
 
     def do_step(self, current_time: float, step_size: float) -> bool:
+        if not 0.0 < step_size < _INF:  # also NaN
+            return self._fail(f"doStep at t={current_time!r}: communicationStepSize = {step_size!r} is out of range: "
+                              "must be finite and > 0")
+        t = self._time
+        if current_time != t and not abs(current_time - t) <= 1e-9 * max(1.0, abs(t)):
+            return self._fail(f"doStep: currentCommunicationPoint = {current_time!r} is not the FMU's time {t!r} "
+                              "(FMI 2.0: each step starts where the last one ended; use fmi2SetFMUstate to go back)")
         if self._phase != 2 or self._unchecked:
             return self._do_step_checked(current_time, step_size)
         try:

@@ -28,6 +28,7 @@
  * FTMANIP_FMI_FASTPATH=0, every call goes through pythonfmu as before.
  */
 #define _GNU_SOURCE
+#include <ctype.h>
 #include <dlfcn.h>
 #include <math.h>
 #include <stdarg.h>
@@ -35,6 +36,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 
 typedef void* fmi2Component;
 typedef void* fmi2ComponentEnvironment;
@@ -68,6 +70,7 @@ typedef void PyObject; /* opaque: only functions of the stable C API are used */
 
 typedef struct {
     fmi2Component real;
+    unsigned long long magic;     /* SHIM_LIVE while the instance exists: catches NULL, freed and foreign pointers */
     fmi2CallbackFunctions user;   /* importer's callbacks */
     fmi2CallbackFunctions mine;   /* callbacks handed to pythonfmu (must outlive the instance) */
     int user_logging;
@@ -596,9 +599,15 @@ static fmi2Status fast_do_step(Shim* s, fmi2Real t, fmi2Real h)
 
 #define REAL(c) (((Shim*)(c))->real)
 #define BEGIN(c) ((Shim*)(c))->worst = fmi2OK
+/* A host that calls with NULL or with an instance it freed gets fmi2Error, not a crash, wherever
+   that can be seen: the instance's marker is cleared before its memory is freed (a freed block that
+   was reused by another instance cannot be told apart). */
+#define SHIM_LIVE 0x66746d616e697021ULL
+#define LIVE(c) ((c) && ((Shim*)(c))->magic == SHIM_LIVE)
 #define CALL(name, c, ...)                                                        \
     do {                                                                          \
         static void* f_ = NULL;                                                   \
+        if (!LIVE(c)) return fmi2Error;                                           \
         if (!f_) f_ = sym(#name);                                                 \
         if (!f_) return fmi2Fatal;                                                \
         BEGIN(c);                                                                 \
@@ -607,7 +616,50 @@ static fmi2Status fast_do_step(Shim* s, fmi2Real t, fmi2Real h)
     } while (0)
 
 /* Not FMI: 1 if this instance uses the fast path (for tests and diagnostics). */
-EXPORT int ftmanipFastPath(fmi2Component c) { return c && ((Shim*)c)->get_real ? 1 : 0; }
+EXPORT int ftmanipFastPath(fmi2Component c) { return LIVE(c) && ((Shim*)c)->get_real ? 1 : 0; }
+
+/* A message of the shim's own, as the format string ('%' doubled): hosts that do not apply printf
+   formatting (fmpy's logger callbacks) show it as it is. */
+static void log_plain(const fmi2CallbackFunctions* functions, fmi2String instanceName, fmi2Status status,
+                      const char* msg)
+{
+    char fmt[2048];
+    size_t k = 0;
+    if (!functions || !functions->logger) return;
+    for (const char* p = msg; *p && k + 2 < sizeof fmt; p++) {
+        if (*p == '%') fmt[k++] = '%';
+        fmt[k++] = *p;
+    }
+    fmt[k] = 0;
+    functions->logger(functions->componentEnvironment, instanceName, status, "", fmt);
+}
+
+/* The folder of a file: URI (file:///p, file:/p, file://localhost/p; %XX decoded), or 0 with why. */
+static int resource_folder_ok(const char* uri, char* why, size_t n)
+{
+    const char* p = uri;
+    if (!p || !*p) return snprintf(why, n, "no fmuResourceLocation given"), 0;
+    if (strncmp(p, "file://localhost/", 17) == 0) p += 16;
+    else if (strncmp(p, "file:///", 8) == 0) p += 7;
+    else if (strncmp(p, "file:/", 6) == 0) p += 5;
+    else return snprintf(why, n, "fmuResourceLocation %.900s is not a file: URI", uri), 0;
+    char path[4096];
+    size_t k = 0;
+    for (; *p && k + 1 < sizeof path; p++) {
+        if (p[0] == '%' && isxdigit((unsigned char)p[1]) && isxdigit((unsigned char)p[2])) {
+            char hex[3] = {p[1], p[2], 0};
+            path[k++] = (char)strtol(hex, NULL, 16);
+            p += 2;
+        } else {
+            path[k++] = *p;
+        }
+    }
+    path[k] = 0;
+    struct stat st;
+    if (stat(path, &st) != 0 || !S_ISDIR(st.st_mode))
+        return snprintf(why, n, "fmuResourceLocation %.900s: no such folder", uri), 0;
+    return 1;
+}
 
 EXPORT const char* fmi2GetTypesPlatform(void) { return "default"; }
 EXPORT const char* fmi2GetVersion(void) { return "2.0"; }
@@ -620,18 +672,20 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, 
                                fmi2Boolean, fmi2Boolean);
     F f = (F)sym("fmi2Instantiate");
     if (f) forget_stale_modules();
+    char why[1024];
     if (!f) {
-        if (functions && functions->logger) {
-            if (python_error[0])
-                functions->logger(functions->componentEnvironment, instanceName, fmi2Error, "", "%s", python_error);
-            else
-                functions->logger(functions->componentEnvironment, instanceName, fmi2Fatal, "",
-                                  "cannot load pythonfmu-export.so next to the FMU binary: %s", dlerror());
-        }
+        if (!python_error[0])
+            snprintf(why, sizeof why, "cannot load pythonfmu-export.so next to the FMU binary: %s", dlerror());
+        log_plain(functions, instanceName, python_error[0] ? fmi2Error : fmi2Fatal, python_error[0] ? python_error : why);
+        return NULL;
+    }
+    if (!resource_folder_ok(fmuResourceLocation, why, sizeof why)) {
+        log_plain(functions, instanceName, fmi2Error, why);
         return NULL;
     }
     Shim* s = (Shim*)calloc(1, sizeof(Shim));
     if (!s) return NULL;
+    s->magic = SHIM_LIVE;
     if (functions) s->user = *functions;
     s->mine = s->user;
     s->mine.logger = shim_logger;
@@ -650,7 +704,8 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, 
 
 EXPORT void fmi2FreeInstance(fmi2Component c)
 {
-    if (!c) return;
+    if (!LIVE(c)) return;
+    ((Shim*)c)->magic = 0;
     typedef void (*F)(fmi2Component);
     F f = (F)sym("fmi2FreeInstance");
     fast_drop((Shim*)c);
@@ -662,6 +717,7 @@ EXPORT void fmi2FreeInstance(fmi2Component c)
 EXPORT fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t n, const fmi2String cats[])
 {
     (void)n; (void)cats;
+    if (!LIVE(c)) return fmi2Error;
     ((Shim*)c)->user_logging = loggingOn ? 1 : 0;
     return fmi2OK; /* the real library keeps logging on with no category filter */
 }
@@ -676,6 +732,7 @@ EXPORT fmi2Status fmi2Reset(fmi2Component c)
 {
     /* pythonfmu's reset creates a new Python slave: hand the fast path the new one */
     static void* f_ = NULL;
+    if (!LIVE(c)) return fmi2Error;
     if (!f_) f_ = sym("fmi2Reset");
     if (!f_) return fmi2Fatal;
     fast_drop((Shim*)c);
@@ -687,6 +744,7 @@ EXPORT fmi2Status fmi2Reset(fmi2Component c)
 
 EXPORT fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real v[])
 {
+    if (!LIVE(c)) return fmi2Error;
     if (((Shim*)c)->get_real) return fast_get_real((Shim*)c, vr, n, v);
     CALL(fmi2GetReal, c, vr, n, v);
 }
@@ -695,6 +753,7 @@ EXPORT fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[],
 EXPORT fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2String v[]) { CALL(fmi2GetString, c, vr, n, v); }
 EXPORT fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Real v[])
 {
+    if (!LIVE(c)) return fmi2Error;
     if (((Shim*)c)->set_real) return fast_set_real((Shim*)c, vr, n, v);
     CALL(fmi2SetReal, c, vr, n, v);
 }
@@ -721,6 +780,7 @@ EXPORT fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueR
 
 EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSetPrior)
 {
+    if (!LIVE(c)) return fmi2Error;
     if (((Shim*)c)->do_step) return fast_do_step((Shim*)c, t, h);
     CALL(fmi2DoStep, c, t, h, noSetPrior);
 }
