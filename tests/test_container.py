@@ -1,215 +1,117 @@
-"""fmus/ClosedLoop.fmu (ftmanip.container): structure, validity, staleness, and its 10 s run
-compared with (a) a hand-written loop with the container's stepping and (b) ftmanip.master."""
+"""fmus/ClosedLoop.fmu, the corrected system as one FMU: it steps like ftmanip run, honours its
+parameters in every call order FMI 2.0 allows, and refuses a host step it cannot take."""
+
+from __future__ import annotations
 
 import subprocess
 import sys
-import time
-import zipfile
 from pathlib import Path
 
 import numpy as np
 import pytest
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+from fmpy.util import read_csv
 
-from ftmanip import container as ct
 from ftmanip.build import FMU_DIR, SSP_DIR
-from ftmanip.scenarios import CORRECTED
-from ftmanip.systems import SYSTEMS, with_params
+from ftmanip.master import simulate
+from ftmanip.systems import SYSTEMS
+from test_generic_master import require
 
+FMU = FMU_DIR / "ClosedLoop.fmu"
 SYSTEM = SYSTEMS["Manipulator_corrected"]
-
-SSP = SSP_DIR / "Manipulator_corrected.ssp"
 BIN = Path(sys.executable).parent
-REQUIRED = [f"{c}.{v}[{j}]" for c, v in (("plant", "x"), ("plant", "v"), ("trajectory", "xd"), ("controller", "u"),
-                                         ("controller", "v_hat"), ("controller", "taud_hat")) for j in (1, 2, 3)]
+FMUSIM = Path(__file__).resolve().parents[1].parent / "shared" / "hosts" / "bin" / "fmusim"
 
 
-@pytest.fixture(scope="module")
-def fmu(built):
-    path = ct.container_path()
-    assert path in built
-    return path
+def same_times(a, b):
+    """Row indices of a and b at the same time points."""
+    ib = {round(float(t), 9): i for i, t in enumerate(b["time"])}
+    pairs = [(i, ib[round(float(t), 9)]) for i, t in enumerate(a["time"]) if round(float(t), 9) in ib]
+    return np.array([p[0] for p in pairs]), np.array([p[1] for p in pairs])
 
 
-@pytest.fixture(scope="module")
-def md(fmu):
-    from fmpy import read_model_description
-
-    return read_model_description(str(fmu))
-
-
-@pytest.fixture(scope="module")
-def cli_run(fmu, tmp_path_factory):
-    """`fmpy simulate fmus/ClosedLoop.fmu` (no simulation options; only an output file)."""
-    out = tmp_path_factory.mktemp("closedloop") / "closedloop.csv"
-    t0 = time.perf_counter()
-    p = subprocess.run([str(BIN / "fmpy"), "simulate", str(fmu), "--output-file", str(out)],
-                       capture_output=True, text=True)
-    elapsed = time.perf_counter() - t0
-    assert p.returncode == 0, p.stdout + p.stderr
-    return np.genfromtxt(out, delimiter=",", names=True, deletechars=""), elapsed
+def max_diff(a, b):
+    ia, ib = same_times(a, b)
+    cols = [c for c in a.dtype.names if c != "time" and c in b.dtype.names]
+    assert len(ia) > 10 and len(cols) == 40
+    return max(float(np.max(np.abs(a[c][ia] - b[c][ib]))) for c in cols)
 
 
-@pytest.fixture(scope="module")
-def master(built):
-    from ftmanip.master import simulate
-
-    return simulate(SSP)
-
-
-def set_step_get_loop(order=ct.ORDER, h=CORRECTED.step, n=round(CORRECTED.stop_time / CORRECTED.step), every=100):
-    """The container's sequential stepping written out with the master's own SSP loader and slaves:
-    per step, for each FMU in ``order``: set its inputs from the last outputs read, doStep, read its
-    outputs.  Rows every ``every`` steps, columns like the master's."""
-    from ftmanip.master.algorithm import Slave
-    from ftmanip.master.system import load_ssp
-
-    system = load_ssp(SSP)
-    slaves = {name: Slave(comp) for name, comp in system.components.items()}
-    try:
-        for s in slaves.values():
-            s.initialize(0.0, CORRECTED.stop_time)
-        for s in slaves.values():
-            s.read(0.0)
-        groups = []
-        for name in order:
-            conns = [c for c in system.connections if c.dst == name]
-            vr, vals = slaves[name].inputs([c.dst_var for c in conns]) if conns else (None, None)
-            groups.append((slaves[name], vr, vals, [(slaves[c.src].out, slaves[c.src].out_index[c.src_var])
-                                                    for c in conns]))
-        cols = [f"{name}.{v}" for name, s in slaves.items() for v in s.outputs]
-        rows = []
-
-        def record(t):
-            rows.append([t] + [x for s in slaves.values() for x in s.out[:len(s.outputs)]])
-
-        record(0.0)
-        for k in range(n):
-            t = k * h
-            for s, vr, vals, copies in groups:
-                if vr is not None:
-                    for i, (src, j) in enumerate(copies):
-                        vals[i] = src[j]
-                    s.write(vr, vals, t)
-                s.do_step(t, h)
-                s.read(t + h)
-            if (k + 1) % every == 0:
-                record((k + 1) * h)
-        return np.rec.fromrecords(rows, names=["time"] + cols)
-    finally:
-        for s in slaves.values():
-            s.free()
-        system.close()
+def test_interface(built):
+    md = read_model_description(str(FMU))
+    by = {v.name: v for v in md.modelVariables}
+    assert [n for n, v in by.items() if v.causality == "input"] == [f"plant.tau_ext[{j}]" for j in (1, 2, 3)]
+    master_cols = simulate(SSP_DIR / "Manipulator_corrected.ssp", stop_time=0.001).dtype.names[1:]
+    assert sorted(n for n, v in by.items() if v.causality == "output") == sorted(master_cols)
+    params = {n: v for n, v in by.items() if v.causality == "parameter"}
+    want = {f"{c}.{k}": val for c, p in SYSTEM.parameters().items() for k, val in p.items()}
+    assert set(params) == set(want) | {"step"}
+    for n, val in want.items():  # the corrected system's values are the start values
+        assert type(val)(params[n].start if not isinstance(val, bool) else params[n].start == "true") == val, n
 
 
-# --- structure --------------------------------------------------------------------------------
-
-def test_interface(md):
-    assert md.fmiVersion == "2.0" and md.coSimulation is not None
-    ex = md.defaultExperiment
-    assert (float(ex.startTime), float(ex.stopTime), float(ex.stepSize)) == (0.0, CORRECTED.stop_time, ct.OUTPUT_STEP)
-    var = {v.name: v for v in md.modelVariables}
-    for name in REQUIRED:
-        assert var[name].causality == "output", name
-    params = SYSTEM.parameters()
-    for comp, v in ct.EXPOSED_PARAMETERS:
-        p = var[f"{comp}.{v}"]
-        assert (p.causality, p.variability) == ("parameter", "fixed")
-        assert float(p.start) == params[comp][v]
-    for comp, v in ct.EXPOSED_INPUTS:
-        assert var[f"{comp}.{v}"].causality == "input"
-    # every Real output of every embedded FMU is exposed as component.variable
-    from fmpy import read_model_description
-
-    FMUS = SYSTEM.fmus()
-
-    for comp, name in FMUS.items():
-        sub = read_model_description(str(FMU_DIR / f"{name}.fmu"))
-        for v in sub.modelVariables:
-            if v.causality == "output":
-                assert var[f"{comp}.{v.name}"].causality == "output"
+def test_fmpy_simulate_equals_ftmanip_run(built, tmp_path):
+    r = subprocess.run([str(BIN / "fmpy"), "simulate", str(FMU), "--output-file", str(tmp_path / "cl.csv")],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0 and "error" not in (r.stdout + r.stderr).lower(), r.stdout + r.stderr
+    cl = read_csv(str(tmp_path / "cl.csv"))
+    assert cl["time"][-1] == pytest.approx(10.0) and len(cl) == 1001
+    assert max_diff(cl, simulate(SSP_DIR / "Manipulator_corrected.ssp")) <= 1e-9
 
 
-def test_configuration(fmu):
-    with zipfile.ZipFile(fmu) as z:
-        lines = z.read("resources/container.txt").decode().splitlines()
-    body = [ln for ln in lines if not ln.startswith("#")]
-    mt, _, sequential = map(int, body[0].split())
-    assert (mt, sequential) == (0, 1)                  # sequential (Gauss-Seidel), one thread
-    assert float(body[1]) == CORRECTED.step            # internal step
-    FMUS = SYSTEM.fmus()
-
-    assert [ln.split()[0] for ln in body[3:12:3]] == [f"{FMUS[c]}.fmu" for c in ct.ORDER]
-    # every scenario parameter is a start value of its FMU (one line per value in the start tables)
-    n_start = sum(int(lines[i + 1].split()[0]) for i, ln in enumerate(lines) if ln.startswith("# Start values"))
-    assert n_start == sum(len(p) for p in SYSTEM.parameters().values())
-    assert len(SYSTEM.connections) == 15
+def _instance(tmp_path, name="cl"):
+    md = read_model_description(str(FMU))
+    s = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(FMU), str(tmp_path / name)),
+                  modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+    s.instantiate()
+    return s, {v.name: v.valueReference for v in md.modelVariables}
 
 
-def test_current_and_stale(fmu):
-    assert ct.container_is_current(fmu)
-    assert ct.stored_digest(fmu) == ct._inputs_digest(SYSTEM, FMU_DIR)
-    other = with_params(SYSTEM, "controller", t_switch=0.3)
-    assert ct._inputs_digest(other, FMU_DIR) != ct._inputs_digest(SYSTEM, FMU_DIR)
+@pytest.mark.parametrize("when", ["before setupExperiment", "after setupExperiment"])
+def test_parameters_are_honoured_in_both_orders(built, tmp_path, when):
+    s, vr = _instance(tmp_path)
+    names = ["controller.t_switch", "plant.x0[2]"]
+    values = [0.5, -2.0]
+    if when == "before setupExperiment":
+        s.setReal([vr[n] for n in names], values)
+    s.setupExperiment(startTime=0.0)
+    if when == "after setupExperiment":
+        s.setReal([vr[n] for n in names], values)
+    s.enterInitializationMode()
+    s.exitInitializationMode()
+    assert s.getReal([vr[n] for n in names]) == values
+    assert s.getReal([vr["plant.x[2]"]]) == [-2.0]
+    for k in range(50):
+        s.doStep(k * 0.01, 0.01)
+    got = s.getReal([vr[f"plant.x[{j}]"] for j in (1, 2, 3)])
+    s.terminate()
+    s.freeInstance()
+    from ftmanip.master import parse_set
+
+    want = simulate(SSP_DIR / "Manipulator_corrected.ssp", stop_time=0.5, warn=lambda _: None,
+                    overrides=[parse_set(f"{n}={v}") for n, v in zip(names, values)])
+    assert got == [float(want[f"plant.x[{j}]"][-1]) for j in (1, 2, 3)]
 
 
-def test_valid(fmu):
-    from fmpy.validation import validate_fmu
+def test_fmusim_start_value_is_honoured(built, tmp_path):
+    out = tmp_path / "ts.csv"
+    r = subprocess.run([str(require(FMUSIM)), "--interface-type", "cs", "--stop-time", "1", "--start-value",
+                        "controller.t_switch", "0.5", "--output-file", str(out), str(FMU)],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stdout + r.stderr
+    from ftmanip.master import parse_set
 
-    assert validate_fmu(str(fmu)) == []
-    p = subprocess.run([str(BIN / "fmutool"), "-input", str(fmu), "-check"], capture_output=True, text=True)
-    assert p.returncode == 0, p.stdout + p.stderr
-    assert "No semantic error" in p.stdout + p.stderr
-
-
-def test_exposed_parameter_changes_the_run(fmu):
-    from fmpy import simulate_fmu
-
-    a = simulate_fmu(str(fmu), stop_time=0.05)
-    b = simulate_fmu(str(fmu), stop_time=0.05, start_values={"plant.dist_amp": 3.0})
-    assert len(a) == 6 and np.array_equal(a["time"], b["time"])
-    assert a["plant.tau_d[1]"][0] == b["plant.tau_d[1]"][0]       # the sine term is 0 at t = 0
-    assert np.all(a["plant.tau_d[1]"][1:] != b["plant.tau_d[1]"][1:])
+    want = simulate(SSP_DIR / "Manipulator_corrected.ssp", stop_time=1.0, warn=lambda _: None,
+                    overrides=[parse_set("controller.t_switch=0.5")])
+    assert max_diff(read_csv(str(out)), want) <= 1e-9 * 224   # fmusim's float-sum clock: ulps of u
 
 
-# --- the 10 s run --------------------------------------------------------------------------------
-
-@pytest.mark.slow
-def test_run_grid(cli_run):
-    res, _ = cli_run
-    # fmpy: output interval = DefaultExperiment stepSize (0.01 s: at most 1000 steps, not doubled)
-    assert len(res) == 1001
-    np.testing.assert_allclose(res["time"], np.arange(1001) * 0.01, rtol=0, atol=1e-12)
-
-
-@pytest.mark.slow
-def test_bit_identical_to_set_step_get_loop(cli_run):
-    res, _ = cli_run
-    ref = set_step_get_loop()
-    assert len(ref) == len(res)
-    for name in ref.dtype.names[1:]:
-        np.testing.assert_array_equal(res[name], ref[name], err_msg=name)
-
-
-@pytest.mark.slow
-def test_agrees_with_master(cli_run, master):
-    """Not bit-identical: the container reads the controller's u after its doStep(t_k) (inputs of t_k,
-    state and time of t_k+1), the master reads u(t_k) before it.  An O(h) difference in the command,
-    amplified in the saturated transient (same size as master Gauss-Seidel vs Jacobi), that decays
-    once the loop tracks."""
-    res, _ = cli_run
-    idx = np.rint(res["time"] / 1e-3).astype(int)
-    assert np.allclose(master["time"][idx], res["time"], rtol=0, atol=1e-12)
-    late = res["time"] >= 6.0
-    for name in ("trajectory.xd[1]", "trajectory.xd[2]", "trajectory.xd[3]"):
-        np.testing.assert_array_equal(res[name], master[name][idx])
-    for name in res.dtype.names[1:]:
-        assert res[name][0] == master[name][0], name             # t = 0: same initial outputs
-    for j in (1, 2, 3):
-        d = np.abs(res[f"plant.x[{j}]"] - master[f"plant.x[{j}]"][idx])
-        assert d.max() < 0.15 and d[late].max() < 1e-3, (j, d.max(), d[late].max())
-        dv = np.abs(res[f"plant.v[{j}]"] - master[f"plant.v[{j}]"][idx])
-        assert dv[late].max() < 1e-2, (j, dv[late].max())
-        # both track the reference to the same accuracy at the end
-        e_c = np.abs(res[f"plant.x[{j}]"] - res[f"trajectory.xd[{j}]"])[res["time"] >= 8.5].max()
-        e_m = np.abs(master[f"plant.x[{j}]"] - master[f"trajectory.xd[{j}]"])[master["time"] >= 8.5].max()
-        assert e_c < 2e-3 and e_m < 2e-3, (j, e_c, e_m)
+def test_a_host_step_that_is_not_a_multiple_is_an_error(built, tmp_path):
+    s, vr = _instance(tmp_path)
+    s.setupExperiment(startTime=0.0)
+    s.enterInitializationMode()
+    s.exitInitializationMode()
+    status = s.dll.fmi2DoStep(s.component, 0.0, 1.5e-4, 1)
+    assert status == 3
+    s.freeInstance()

@@ -31,10 +31,11 @@ from ftmanip.controller import ControllerParams, FiniteTimeController as Law  # 
 from ftmanip.dynamics import ManipulatorModel  # noqa: E402
 from ftmanip.fmi import readme as rd  # noqa: E402
 from ftmanip.scenarios import CORRECTED  # noqa: E402
-from ftmanip.systems import FMU_NAMES, SYSTEMS  # noqa: E402
+from ftmanip.build import FMU_NAMES  # noqa: E402
+from ftmanip.systems import SYSTEMS  # noqa: E402
 
 PLANT, CTRL, TRAJ = "Manipulator3DOF", "FiniteTimeController", "ReferenceTrajectory"
-CT, ENC = "ComputedTorqueController", "Encoder"
+CT, ENC, CL = "ComputedTorqueController", "Encoder", "ClosedLoop"
 NAMES = (PLANT, CTRL, TRAJ)           # the paper's three, for the tests specific to them
 ALL = tuple(FMU_NAMES)                # every FMU, for the tests every FMU must pass
 assert set(NAMES) <= set(ALL)
@@ -275,7 +276,7 @@ def _jobs_for(name, key, tmp):
     if key == "fmutool":
         return [str(BIN / "fmutool"), "-input", fmu, "-check"]
     if key == "rss":
-        return [PY, "-c", RSS_SCRIPT, fmu, "1000", "1e-4" if name in (CTRL, CT, ENC) else "1e-3"]
+        return [PY, "-c", RSS_SCRIPT, fmu, "1000", "1e-4" if name in (CTRL, CT, ENC, CL) else "1e-3"]
     if key == "mismatch":
         return [PY, "-c", MISMATCH_SCRIPT, str(tmp / "mismatch")]
     raise KeyError(key)
@@ -539,7 +540,7 @@ NOISY_ENCODER = {"resolution[2]": 1e-4, "noise_std[1]": 1e-3, "noise_std[3]": 2e
 
 @pytest.mark.parametrize("name", ALL)
 def test_state_save_restore_serialize_standalone(make, name):
-    h = 1e-4 if name in (CTRL, CT, ENC) else 1e-3
+    h = 1e-4 if name in (CTRL, CT, ENC, CL) else 1e-3
     a = make(name, "a")
     assert a.init(NOISY_ENCODER if name == ENC else None) == OK
     t = 0.0

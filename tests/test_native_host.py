@@ -1,8 +1,8 @@
-"""A non-Python host: a small C program (tests/data/native_host.c) loads ClosedLoop.fmu, the three
-pythonfmu FMUs inside the toolbox's container, with libpython preloaded as README says for such
-hosts.  It must compute exactly what fmpy computes in-process, with the status shim's fast path
-on (which hands each slave over by OS thread: a non-Python host gets a fresh Python thread state
-per call) and off, and exit cleanly."""
+"""A non-Python host: a small C program (tests/data/native_host.c) loads ClosedLoop.fmu (the
+corrected system in one FMU), with libpython preloaded (tests/test_c_hosts.py runs the FMUs with
+no preload).  It must compute exactly what fmpy computes in-process, with the status shim's fast
+path on (which hands each slave over by OS thread: a non-Python host gets a fresh Python thread
+state per call) and off, and exit cleanly."""
 
 import os
 import shutil
@@ -69,7 +69,7 @@ def test_c_host_computes_what_fmpy_computes(host, fast_path):
                         *map(str, vrs)], capture_output=True, text=True, env=env, timeout=300)
     assert p.returncode == 0, p.stderr[-2000:]
     first, *values = p.stdout.split()
-    assert first == "fast=-1"  # the container's own binary
+    assert first == f"fast={fast_path}"
     assert [float(x) for x in values] == _in_fmpy(md, unz, vrs)  # %.17g round-trips doubles
 
 

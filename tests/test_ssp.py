@@ -54,7 +54,10 @@ def test_system_parameters_cover_every_fmu_parameter(system, archives):
 
 
 def test_every_fmu_is_in_some_system():
-    assert sorted(FMU_NAMES) == sorted(p.parent.name for p in FMU_DIR.glob("*/*.py") if p.stem == p.parent.name)
+    from ftmanip.build import FMU_NAMES as BUILT
+
+    folders = sorted(p.parent.name for p in FMU_DIR.glob("*/*.py") if p.stem == p.parent.name)
+    assert sorted(BUILT) == folders and set(BUILT) - set(FMU_NAMES) == {"ClosedLoop"}
 
 
 def test_archives_validate_clean(archives):

@@ -10,9 +10,12 @@ import zipfile
 from pathlib import Path
 
 from . import layout
-from .container import build_container
 from .ssp import build_ssps, validate_ssp
-from .systems import FMU_NAMES
+from .systems import FMU_NAMES as COMPONENT_FMUS
+
+# every FMU built from fmus/<Name>/<Name>.py: the components of the systems, then ClosedLoop (the
+# corrected system in one FMU, for hosts that take a single FMU)
+FMU_NAMES = (*COMPONENT_FMUS, "ClosedLoop")
 
 
 def __getattr__(name):  # the checkout's folders, looked up when asked (ftmanip.layout)
@@ -69,9 +72,6 @@ def build_all(force: bool = False):
     yield from results
     fmus_changed = any(built for _, built in results)
     yield from build_ssps(force=force or fmus_changed)
-    # fmus/ClosedLoop.fmu (container of the corrected system); stale when an FMU or the system changed
-    # (sha256 of its inputs in the zip comment)
-    yield build_container(force=force)
 
 
 def validate_paths(paths) -> list[str]:

@@ -48,7 +48,7 @@ def ssp_dir() -> Path:
 
 
 def stored_digest(path) -> str | None:
-    """The inputs digest an archive (.ssp, container .fmu) was built from, kept in its zip comment."""
+    """The inputs digest an archive (.ssp) was built from, kept in its zip comment."""
     try:
         with zipfile.ZipFile(path) as z:
             c = z.comment

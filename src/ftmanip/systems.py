@@ -2,7 +2,7 @@
 connections, over the scenarios of ftmanip.scenarios.
 
 Everything else derives from here: the SSD/SSV sources and archives (ftmanip.ssp), the FMUs to
-build (:data:`FMU_NAMES`), the ClosedLoop container (ftmanip.container), the in-process reference
+build (:data:`FMU_NAMES`), the ClosedLoop FMU (fmus/ClosedLoop, the corrected system), the in-process reference
 loop (ftmanip.reference) and its result columns.  Adding a component, or swapping one, is a
 change here and in the component's own folder.
 
