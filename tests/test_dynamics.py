@@ -322,16 +322,16 @@ def test_params_must_be_positive(name, value):
     assert name in msg
     assert repr(value) in msg
     if not (isinstance(value, float) and math.isnan(value)):
-        assert "> 0" in msg
+        assert "0 < value" in msg
 
 
 def test_m2_negative_message():
-    with pytest.raises(ValueError, match=r"m2.*-1.*> 0"):
+    with pytest.raises(ValueError, match=r"m2.*-1.*0 < value"):
         ManipulatorParams(m2=-1)
 
 
 def test_l3_zero_message():
-    with pytest.raises(ValueError, match=r"l3.*0.*> 0"):
+    with pytest.raises(ValueError, match=r"l3.*0.*0 < value"):
         ManipulatorParams(l3=0)
 
 

@@ -420,10 +420,15 @@ def test_blocks_of_value_references_behave_like_single_ones(mk):
     assert s.getReal(block)[4] == s.getReal([vr["Fnet"]])[0]
     # a block with an Integer in it, one beyond the last variable, a parameter while stepping
     assert status_of(s.getReal, [vr["Fnet"], vr["nsteps"]]) == 3
-    assert "invalid value reference" in s._log.text(3)
+    assert "nsteps is of type Integer" in s._log.text(3)
     assert status_of(s.getReal, [vr["nsteps"] + 1]) == 3
+    assert f"value reference(s) [{vr['nsteps'] + 1}] unknown" in s._log.text(3)
     assert status_of(s.setReal, [vr["v0"], vr["F"]], [0.0, 1.0]) == 3
-    assert "v0 cannot be set in state stepping" in s._log.text(3)
+    assert "v0 (parameter) cannot be set in state stepping" in s._log.text(3)
+    assert status_of(s.setReal, [9999], [0.0]) == 3
+    assert "value reference 9999 is unknown" in s._log.text(3)
+    assert status_of(s.setInteger, [vr["F"]], [1]) == 3
+    assert "F is of type Real; set it with fmi2SetReal" in s._log.text(3)
 
 
 def test_non_finite_computed_output_is_an_error_when_read(mk):

@@ -694,8 +694,8 @@ def test_state_becoming_non_finite_is_an_error_naming_the_variable(make):
 
 
 @pytest.mark.parametrize("name,params,expect", [
-    (PLANT, {"m2": -1.0}, ["m2", "-1.0", "> 0"]),
-    (PLANT, {"l3": 0.0}, ["l3", "0.0", "> 0"]),
+    (PLANT, {"m2": -1.0}, ["m2", "-1.0", "0 < value"]),
+    (PLANT, {"l3": 0.0}, ["l3", "0.0", "0 < value"]),
     (CTRL, {"c": 1.5}, ["c = 1.5", "0 < value < 1"]),
     (CTRL, {"u_lower[1]": -1.0}, ["u_lower[1]", "-1.0", ">= 0"]),
     (CTRL, {"velocity_observer": 7}, ["velocity_observer", "7", "0 (super-twisting), 1 (paper)"]),

@@ -91,3 +91,16 @@ print("ok")
     r = subprocess.run([sys.executable, "-c", code, str(fmu_path("Manipulator3DOF"))], capture_output=True,
                        text=True, timeout=60)
     assert r.returncode == 0 and r.stdout.strip().endswith("ok"), (r.returncode, r.stdout, r.stderr)
+
+
+@pytest.mark.parametrize("cc, message", [("/bin/false", "compiling the FMUs' status shim with /bin/false failed"),
+                                         ("no-such-cc", "no C compiler 'no-such-cc' found")])
+def test_no_working_compiler_fails_the_build_in_one_line(tmp_path, monkeypatch, cc, message):
+    """Without the status shim an FMU would lose its documented statuses, silently: the build fails."""
+    from ftmanip.build import FMU_DIR
+    from ftmanip.fmi.build import build_fmu
+
+    monkeypatch.setenv("CC", cc)
+    with pytest.raises(OSError, match=message):
+        build_fmu(FMU_DIR / "ReferenceTrajectory" / "ReferenceTrajectory.py", tmp_path)
+    assert list(tmp_path.iterdir()) == []

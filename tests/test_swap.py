@@ -69,7 +69,7 @@ def test_set_overrides_with_origin_and_range(built, tmp_path):
     assert "| plant | friction_viscous[1] | 0.0 | SSV resources/plant.ssv |" in r.stdout
     assert one_line(ftmanip("run", "--set", "plant.mass=2", "--output", tmp_path / "x.csv")).endswith(
         "--set plant.mass: resources/Manipulator3DOF.fmu has no variable 'mass'")
-    assert "is out of the FMU's range [0, inf]" in one_line(
+    assert "is out of the FMU's range [0, 1e+06]" in one_line(
         ftmanip("run", "--set", "plant.m1=-1", "--output", tmp_path / "x.csv"))
     assert "expected component.variable=value" in one_line(
         ftmanip("run", "--set", "m1", "--output", tmp_path / "x.csv"), 1)

@@ -80,5 +80,5 @@ def test_with_params_changes_one_component_only():
     assert heavier.component("plant").params.friction_viscous == (1.0, 0.0, 0.0)
     assert heavier.component("controller") == corrected.component("controller")
     assert corrected.component("plant").params.manipulator.m1 == 1.0
-    with pytest.raises(ValueError, match="m1 = -1.0 is out of range: must be > 0"):
+    with pytest.raises(ValueError, match=r"m1 = -1.0 is out of range: must be in \(0, 1e\+06\]"):
         with_params(corrected, "plant", manipulator={"m1": -1.0})

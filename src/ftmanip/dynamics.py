@@ -26,16 +26,21 @@ _cos = math.cos
 _sqrt = math.sqrt
 
 
+# upper bounds of the model's parameters: far beyond any arm, and far below what overflows (2)-(4)
+MAX_MASS = 1e6     # kg
+MAX_LENGTH = 1e3   # m
+
+
 @dataclass(frozen=True)
 class ManipulatorParams(Parameters):
     """Inertial parameters of Section V: m1 = m2 = m3 = 1 kg, l2 = l3 = 0.2 m; g is not given
     in the paper (9.81 m/s^2 used)."""
 
-    m1: float = param(1.0, unit="kg", min=0.0, min_open=True, description="mass of link 1", eq="(2)-(4)")
-    m2: float = param(1.0, unit="kg", min=0.0, min_open=True, description="mass of link 2", eq="(2)-(4)")
-    m3: float = param(1.0, unit="kg", min=0.0, min_open=True, description="mass of link 3", eq="(2)-(4)")
-    l2: float = param(0.2, unit="m", min=0.0, min_open=True, description="length of link 2", eq="(2)-(4)")
-    l3: float = param(0.2, unit="m", min=0.0, min_open=True, description="length of link 3", eq="(2)-(4)")
+    m1: float = param(1.0, unit="kg", min=0.0, min_open=True, max=MAX_MASS, description="mass of link 1", eq="(2)-(4)")
+    m2: float = param(1.0, unit="kg", min=0.0, min_open=True, max=MAX_MASS, description="mass of link 2", eq="(2)-(4)")
+    m3: float = param(1.0, unit="kg", min=0.0, min_open=True, max=MAX_MASS, description="mass of link 3", eq="(2)-(4)")
+    l2: float = param(0.2, unit="m", min=0.0, min_open=True, max=MAX_LENGTH, description="length of link 2", eq="(2)-(4)")
+    l3: float = param(0.2, unit="m", min=0.0, min_open=True, max=MAX_LENGTH, description="length of link 3", eq="(2)-(4)")
     g: float = param(9.81, unit="m/s2", min=0.0, description="gravity along joint 1", eq="(3)")
 
 

@@ -93,17 +93,22 @@ def built_libpython() -> str | None:
     return str(path) if path.is_file() and '"' not in str(path) and "\\" not in str(path) else None
 
 
-def compile_shim(out: Path) -> Optional[Path]:
-    cc = shutil.which(os.environ.get("CC", "gcc")) or shutil.which("cc")
+def compile_shim(out: Path) -> Path:
+    """Compile the status shim into ``out``.  Without it an FMU would silently lose its documented
+    statuses (fmi2Error for a bad parameter, ...), so a missing or failing compiler is an OSError
+    with one line naming it, not an FMU without the shim."""
+    wanted = os.environ.get("CC", "gcc")
+    cc = shutil.which(wanted) or (None if "CC" in os.environ else shutil.which("cc"))
     if cc is None:
-        return None
+        raise OSError(f"no C compiler {wanted!r} found: the FMUs' status shim needs one (install gcc, or set CC)")
     cmd = [cc, "-std=gnu11", "-O2", "-shared", "-fPIC", "-fvisibility=hidden", "-o", str(out), str(SHIM_SOURCE), "-ldl"]
     built_with = built_libpython()
     if built_with:  # the shim's first choice in a host without Python (see ensure_python in the shim)
         cmd.append(f'-DFTMANIP_BUILT_LIBPYTHON="{built_with}"')
     r = subprocess.run(cmd, capture_output=True, text=True)
     if r.returncode != 0:
-        raise RuntimeError(f"compiling the FMI status shim failed:\n{r.stderr}")
+        detail = " ".join(r.stderr.split())[:300] or f"exit status {r.returncode}, no message"
+        raise OSError(f"compiling the FMUs' status shim with {cc} failed: {detail}")
     return out
 
 

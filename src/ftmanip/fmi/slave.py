@@ -320,8 +320,16 @@ class FtSlave(Fmi2Slave):
                 return [v[i] for i in vrs]
         except Exception:  # noqa: BLE001
             pass
-        self.log(f"fmi2GetReal: invalid value reference(s) {list(vrs)}", Fmi2Status.error)
+        self.log(f"fmi2GetReal: {self._why_not('Real', vrs)}", Fmi2Status.error)
         return [math.nan] * len(vrs)
+
+    def _why_not(self, typ: str, vrs) -> str:
+        """Why value references cannot be read as ``typ``: unknown ones, or variables of another type."""
+        rows = self._spec.rows
+        bad = [i for i in vrs if not (isinstance(i, int) and 0 <= i < len(rows))]
+        if bad:
+            return f"value reference(s) {bad} unknown (this FMU has 0 to {len(rows) - 1})"
+        return ", ".join(f"{rows[i].name} is of type {rows[i].type}" for i in vrs if rows[i].type != typ)
 
     def set_real(self, vrs: List[int], values: List[float]):
         if self._set_real_ok[self._phase if self._phase < 3 else 2].issuperset(vrs):
@@ -395,10 +403,16 @@ class FtSlave(Fmi2Slave):
         for i, x in zip(vrs, values):
             if i in ok:
                 v[i] = x
-            else:
-                name = spec.rows[i].name if 0 <= i < len(spec.rows) else f"vr={i}"
-                self.log(f"fmi2Set{typ}: {name} cannot be set in state {self._PHASE_NAMES[self._phase]}",
+            elif not (isinstance(i, int) and 0 <= i < len(spec.rows)):
+                self.log(f"fmi2Set{typ}: value reference {i} is unknown (this FMU has 0 to {len(spec.rows) - 1})",
                          Fmi2Status.error)
+            elif spec.rows[i].type != typ:
+                self.log(f"fmi2Set{typ}: {spec.rows[i].name} is of type {spec.rows[i].type}; set it with "
+                         f"fmi2Set{spec.rows[i].type}", Fmi2Status.error)
+            else:
+                r = spec.rows[i]
+                self.log(f"fmi2Set{typ}: {r.name} ({r.causality}) cannot be set in state "
+                         f"{self._PHASE_NAMES[self._phase]}", Fmi2Status.error)
         self._dirty = self._has_ft
         self._unchecked = True
 
@@ -409,7 +423,7 @@ class FtSlave(Fmi2Slave):
                 return [conv(v[i]) for i in vrs]
         except Exception:  # noqa: BLE001
             pass
-        self.log(f"fmi2Get{typ}: invalid value reference(s) {list(vrs)}", Fmi2Status.error)
+        self.log(f"fmi2Get{typ}: {self._why_not(typ, vrs)}", Fmi2Status.error)
         return [conv(0)] * len(vrs)
 
     def get_integer(self, vrs):
