@@ -11,7 +11,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = sorted([ROOT / "README.md", *ROOT.glob("docs/**/*.md"), *ROOT.glob("fmus/*/readme.md")])
 SOURCES = sorted([*ROOT.glob("src/**/*.py"), *ROOT.glob("src/**/*.c"), *ROOT.glob("benchmarks/*.py")])
-MACHINE = re.compile(r"(?<![\w.$])(/work/|/root/|/home/|/tmp/|/opt/|/Users/|[A-Z]:\\\\)|site-packages/|\.pyenv/")
+MACHINE = re.compile(r"(?<![\w.$])(/(work|root|home|tmp|opt|Users)/|[A-Z]:\\\\)|site-packages/|\.pyenv/")
 # a repository path: a top-level folder of ours, then a name; placeholders (<Name>) excluded
 REPO_PATH = re.compile(r"(?<![\w./-])((?:src|tests|benchmarks|docs|fmus|ssp|studies)/[\w./-]*\w)(::\w+)?")
 BUILT = (".fmu", ".ssp")  # made by ftmanip build, not committed
