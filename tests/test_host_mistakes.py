@@ -67,6 +67,37 @@ for h in (0.0, -1e-3, float("nan"), float("inf")):
     dll.fmi2EnterInitializationMode(c); dll.fmi2ExitInitializationMode(c)
 assert dll.fmi2DoStep(c, 0.5, 1e-3, 1) == 3 and "is not the FMU's time 0.0" in last(), last()
 """,
+    "crafted states restore nothing": """
+import json
+c = ready()
+for k in range(3):
+    assert dll.fmi2DoStep(c, k * 1e-3, 1e-3, 1) == 0
+st = ctypes.c_void_p()
+assert dll.fmi2GetFMUstate(c, ctypes.byref(st)) == 0
+size = ctypes.c_size_t()
+assert dll.fmi2SerializedFMUstateSize(c, st, ctypes.byref(size)) == 0
+buf = (ctypes.c_char * size.value)()
+assert dll.fmi2SerializeFMUstate(c, st, buf, size) == 0
+good = json.loads(bytes(buf).decode())
+names = [v.name for v in md.modelVariables]
+vr = {v.name: v.valueReference for v in md.modelVariables}
+probe = next(n for n in names if n.startswith("m1") or n.startswith("amplitude") or n.startswith("resolution"))
+def crafted(edit):
+    bad = json.loads(json.dumps(good)); edit(bad); data = json.dumps(bad).encode()
+    s2 = ctypes.c_void_p()
+    assert dll.fmi2DeSerializeFMUstate(c, (ctypes.c_char * len(data)).from_buffer_copy(data), len(data), ctypes.byref(s2)) == 0
+    return s2
+x_before = (ctypes.c_double * 1)(); dll.fmi2GetReal(c, (ctypes.c_uint * 1)(vr[probe]), 1, x_before)
+def e1(b): b["values"][vr[probe]] = -1.0
+def e2(b): b["values"][vr[probe]] = "poison"
+def e3(b): b["phase"] = 99
+for edit in (e1, e2, e3):
+    assert dll.fmi2SetFMUstate(c, crafted(edit)) == 3, edit
+    x = (ctypes.c_double * 1)()
+    assert dll.fmi2GetReal(c, (ctypes.c_uint * 1)(vr[probe]), 1, x) == 0 and x[0] == x_before[0], (edit, x[0])
+    assert dll.fmi2DoStep(c, 3e-3, 1e-3, 1) == 0, last()
+    assert dll.fmi2SetFMUstate(c, st) == 0                 # the good state still restores
+""",
     "setup stop before start": """
 fmu.instantiate(callbacks=cb)
 assert dll.fmi2SetupExperiment(fmu.component, 0, 0.0, 1.0, 1, 0.5) == 3 and "stopTime = 0.5" in last(), last()
