@@ -91,6 +91,9 @@ typedef struct {
     const char* set_mask;
     size_t set_len;
     int has_ft;
+    int stepped;                  /* fmi2LastSuccessfulTime and fmi2Terminated, kept by the shim for */
+    double last_time;             /* both paths (fast doSteps never pass pythonfmu's wrapper, which */
+    int terminated;               /* kept its own): the end of the last OK step; a step discarded */
 } Shim;
 
 static void* lib = NULL;
@@ -589,6 +592,10 @@ static fmi2Status fast_do_step(Shim* s, fmi2Real t, fmi2Real h)
         st = fmi2Error;
     } else if (!py.ObjectIsTrue(res)) {
         st = fmi2Discard; /* as pythonfmu: do_step returned False */
+        s->terminated = 1;
+    } else {
+        s->last_time = t + h; /* as pythonfmu's wrapper: the step succeeded */
+        s->stepped = 1;
     }
     PyObject* objs[] = {res, ph, pt};
     for (int i = 0; i < 3; i++) if (objs[i]) py.DecRef(objs[i]);
@@ -736,6 +743,7 @@ EXPORT fmi2Status fmi2Reset(fmi2Component c)
     if (!f_) f_ = sym("fmi2Reset");
     if (!f_) return fmi2Fatal;
     fast_drop((Shim*)c);
+    ((Shim*)c)->stepped = ((Shim*)c)->terminated = 0;
     BEGIN(c);
     fmi2Status st = merge((Shim*)c, ((fmi2Status(*)(fmi2Component))f_)(REAL(c)));
     if (st < fmi2Error) fast_attach((Shim*)c);
@@ -780,14 +788,40 @@ EXPORT fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueR
 
 EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSetPrior)
 {
+    static void* f_ = NULL;
     if (!LIVE(c)) return fmi2Error;
-    if (((Shim*)c)->do_step) return fast_do_step((Shim*)c, t, h);
-    CALL(fmi2DoStep, c, t, h, noSetPrior);
+    Shim* s = (Shim*)c;
+    if (s->do_step) return fast_do_step(s, t, h);
+    if (!f_) f_ = sym("fmi2DoStep");
+    if (!f_) return fmi2Fatal;
+    BEGIN(c);
+    fmi2Status raw = ((fmi2Status(*)(fmi2Component, fmi2Real, fmi2Real, fmi2Boolean))f_)(REAL(c), t, h, noSetPrior);
+    if (raw == fmi2OK) {
+        s->last_time = t + h;
+        s->stepped = 1;
+    } else if (raw == fmi2Discard) {
+        s->terminated = 1; /* as pythonfmu: do_step returned False */
+    }
+    return merge(s, raw);
 }
 EXPORT fmi2Status fmi2CancelStep(fmi2Component c) { CALL(fmi2CancelStep, c); }
 
 EXPORT fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind k, fmi2Status* v) { CALL(fmi2GetStatus, c, k, v); }
-EXPORT fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind k, fmi2Real* v) { CALL(fmi2GetRealStatus, c, k, v); }
+EXPORT fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind k, fmi2Real* v)
+{
+    if (LIVE(c) && k == fmi2LastSuccessfulTime && v) {
+        *v = ((Shim*)c)->stepped ? ((Shim*)c)->last_time : NAN; /* no successful step since instantiate or reset */
+        return fmi2OK;
+    }
+    CALL(fmi2GetRealStatus, c, k, v);
+}
 EXPORT fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind k, fmi2Integer* v) { CALL(fmi2GetIntegerStatus, c, k, v); }
-EXPORT fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind k, fmi2Boolean* v) { CALL(fmi2GetBooleanStatus, c, k, v); }
+EXPORT fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind k, fmi2Boolean* v)
+{
+    if (LIVE(c) && k == fmi2Terminated && v) {
+        *v = ((Shim*)c)->terminated;
+        return fmi2OK;
+    }
+    CALL(fmi2GetBooleanStatus, c, k, v);
+}
 EXPORT fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind k, fmi2String* v) { CALL(fmi2GetStringStatus, c, k, v); }
