@@ -102,8 +102,8 @@ class ClosedLoop(FtSlave):
         n = steps_between(h, self.dt, "communicationStepSize")
         ext = self.values[self.i_ext]
         for _ in range(n):
-            _, _, _, _, _, u = self._sample(self.k)
-            self.plant.step(self._times(self.k)[0], self.dt, u, ext)
+            u = self._sample(self.k)[-1]
+            self.plant.step(self.t0 + self.k * self.dt, self.dt, u, ext)  # t_k, as _times
             self.law.advance(self.dt)
             self.k += 1
         self._publish()

@@ -269,7 +269,9 @@ def cmd_run(a):
         except SystemError_ as exc:
             raise CliError(str(exc)) from None
         return
-    record = {}
+    record = {}  # filled by simulate with what ran
+    meta = {"ftmanip": __version__, "command": "ftmanip run",
+            "overrides": [f"{o} ({o.origin})" for o in changes["overrides"]], "no_feedthrough": changes["no_feedthrough"]}
     try:
         result = simulate(ssp, a.stop_time, a.step, a.output_interval, a.algorithm, progress=True,
                           provenance=record, **changes)
@@ -280,26 +282,22 @@ def cmd_run(a):
         if exc.signum is None:  # an FMU error: the run's outcome, written where asked
             if exc.result is not None and len(exc.result):
                 _write(exc.result, out, None)
-                _write_record(out, _run_record(a, record, __version__))
+                _write_record(out, {**meta, **record})
             raise CliError(str(exc)) from None
         from .interrupt import exit_code
 
         message = str(exc)
         if exc.result is not None and len(exc.result):
             _write(exc.result, partial_path(out), None)
-            _write_record(partial_path(out), _run_record(a, record, __version__))
+            _write_record(partial_path(out), {**meta, **record})
             message += f" in {partial_path(out)}; {out} is unchanged"
         raise CliError(message, exit_code(exc.signum)) from None
     _write(result, out, a.plot)
-    _write_record(out, _run_record(a, record, __version__))
+    _write_record(out, {**meta, **record})
     if {"plant.x[1]", "plant.v[1]", "trajectory.xd[1]", "controller.v_hat[1]"} <= set(result.dtype.names):
         _print_summary(result)  # the manipulator's signals are there (not when a component is swapped for another)
 
 
-def _run_record(a, record, version):
-    changes = _changes(a)
-    return {"ftmanip": version, "command": "ftmanip run", "overrides": [f"{o} ({o.origin})" for o in changes["overrides"]],
-            "no_feedthrough": changes["no_feedthrough"], **record}
 
 
 def cmd_sweep(a):

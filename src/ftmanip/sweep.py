@@ -31,6 +31,7 @@ draws adds samples to the same sweep.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import itertools
 import json
@@ -256,7 +257,14 @@ def run_sample(sample: dict, ssp: str, stop_time, window, tolerance) -> dict:
 # --- the table ------------------------------------------------------------------------------------
 
 def build_ids(ssp) -> dict:
-    """{FMU in the SSP: the ftmanip build id it bundles (or its GUID)}."""
+    """{FMU in the SSP: the ftmanip build id it bundles (or its GUID)}; read once per SSP file."""
+    st = os.stat(ssp)
+    return _build_ids(str(ssp), st.st_mtime_ns, st.st_size)
+
+
+@functools.lru_cache(maxsize=8)
+def _build_ids(ssp: str, mtime_ns: int, size: int) -> dict:
+    import io
     import zipfile
 
     from fmpy import read_model_description
@@ -265,13 +273,12 @@ def build_ids(ssp) -> dict:
     with zipfile.ZipFile(ssp) as z:
         for n in z.namelist():
             if n.endswith(".fmu"):
-                import io
-
-                with zipfile.ZipFile(io.BytesIO(z.read(n))) as f:
+                data = io.BytesIO(z.read(n))
+                with zipfile.ZipFile(data) as f:
                     try:
                         out[n] = f.read("resources/ftmanip/_fmu_build_id.txt").decode().strip()
                     except KeyError:
-                        out[n] = read_model_description(io.BytesIO(z.read(n))).guid
+                        out[n] = read_model_description(data).guid
     return out
 
 
