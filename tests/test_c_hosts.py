@@ -26,7 +26,7 @@ def host(name) -> str:
 
 @pytest.mark.parametrize("name", FMU_NAMES)
 def test_fmusim_runs_each_fmu_and_agrees_with_fmpy(built, tmp_path, name):
-    h = "1e-4"
+    h = "1e-3"  # a multiple of every FMU's internal step (ClosedLoop: the corrected 1 ms)
     r = subprocess.run([host("fmusim"), "--interface-type", "cs", "--stop-time", "0.3", "--output-interval", h,
                         "--output-file", str(tmp_path / "fmusim.csv"), str(fmu_path(name))],
                        env=CLEAN, capture_output=True, text=True, timeout=300)
@@ -36,7 +36,7 @@ def test_fmusim_runs_each_fmu_and_agrees_with_fmpy(built, tmp_path, name):
                        capture_output=True, text=True, timeout=300)
     assert p.returncode == 0, p.stderr
     a, b = read_csv(str(tmp_path / "fmusim.csv")), read_csv(str(tmp_path / "fmpy.csv"))
-    assert len(a) == len(b) == 3001
+    assert len(a) == len(b) == 301
     common = [c for c in b.dtype.names if c in a.dtype.names and c != "time"]
     assert common
     for c in common:  # both hosts step with t_{k+1} = t_k + h here: the same numbers

@@ -276,7 +276,7 @@ def _jobs_for(name, key, tmp):
     if key == "fmutool":
         return [str(BIN / "fmutool"), "-input", fmu, "-check"]
     if key == "rss":
-        return [PY, "-c", RSS_SCRIPT, fmu, "1000", "1e-4" if name in (CTRL, CT, ENC, CL) else "1e-3"]
+        return [PY, "-c", RSS_SCRIPT, fmu, "1000", "1e-4" if name in (CTRL, CT, ENC) else "1e-3"]
     if key == "mismatch":
         return [PY, "-c", MISMATCH_SCRIPT, str(tmp / "mismatch")]
     raise KeyError(key)
@@ -540,7 +540,7 @@ NOISY_ENCODER = {"resolution[2]": 1e-4, "noise_std[1]": 1e-3, "noise_std[3]": 2e
 
 @pytest.mark.parametrize("name", ALL)
 def test_state_save_restore_serialize_standalone(make, name):
-    h = 1e-4 if name in (CTRL, CT, ENC, CL) else 1e-3
+    h = 1e-4 if name in (CTRL, CT, ENC) else 1e-3
     a = make(name, "a")
     assert a.init(NOISY_ENCODER if name == ENC else None) == OK
     t = 0.0

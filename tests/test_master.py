@@ -62,22 +62,24 @@ def test_order_from_declared_feedthrough(built):
 
 def test_time_labels_and_zero_order_hold(built):
     """Row t holds x(t) and the u applied from t on: x(t + h) is x(t) integrated with u(t)."""
-    r = simulate(CORRECTED_SSP, stop_time=0.01, output_interval=1e-4)
+    r = simulate(CORRECTED_SSP, stop_time=0.1, output_interval=CORRECTED.step)
     assert r["time"][0] == 0.0 and r["plant.x[2]"][0] == CORRECTED.plant.x0[1]
     plant = Plant(CORRECTED.plant)
     for k in (0, 37, 99):
         plant.y = [r[f"plant.{q}[{j}]"][k] for q in ("x", "v") for j in (1, 2, 3)]
-        plant.step(r["time"][k], 1e-4, [r[f"controller.u[{j}]"][k] for j in (1, 2, 3)])
+        plant.step(r["time"][k], CORRECTED.step, [r[f"controller.u[{j}]"][k] for j in (1, 2, 3)])
         assert plant.y[:3] == [r[f"plant.x[{j}]"][k + 1] for j in (1, 2, 3)]
 
 
 def test_jacobi_delays_the_command_by_one_step(built):
     """Jacobi: the plant gets the u computed from the previous step's inputs; the trajectory
     differs from Gauss-Seidel during the transient but both track."""
-    gs = simulate(CORRECTED_SSP, stop_time=1.0, output_interval=1e-4)
-    ja = simulate(CORRECTED_SSP, stop_time=1.0, output_interval=1e-4, algorithm=JACOBI)
+    gs = simulate(CORRECTED_SSP, output_interval=CORRECTED.step)
+    ja = simulate(CORRECTED_SSP, output_interval=CORRECTED.step, algorithm=JACOBI)
     dx = max(np.abs(gs[f"plant.x[{j}]"] - ja[f"plant.x[{j}]"]).max() for j in (1, 2, 3))
-    assert 1e-6 < dx < 1.0
+    assert dx > 1e-6
+    for r in (gs, ja):
+        assert max(metrics.summarize(r).tracking_max) <= 1e-2
 
 
 def test_jacobi_cosimulation_equals_jacobi_reference(built):
@@ -160,8 +162,8 @@ def test_c_kernel_equals_the_python_loop(algorithm, built, monkeypatch):
         if not use_c:
             monkeypatch.setattr(kernel, "load", lambda: None)
         # rows 37 steps apart, and 1700 apart (more than the 1000 points of a chunk)
-        a = [simulate(CORRECTED_SSP, stop_time=0.34, algorithm=algorithm, output_interval=dt)
-             for dt in (3.7e-3, 0.17)]
+        a = [simulate(CORRECTED_SSP, stop_time=3.4, algorithm=algorithm, output_interval=dt)
+             for dt in (3.7e-2, 1.7)]
         with pytest.raises(RunStopped) as exc:
             simulate(PAPER_SSP, stop_time=1.0, algorithm=algorithm)
         runs.append((a, str(exc.value), exc.value.result))

@@ -436,7 +436,7 @@ def test_parameter_bound_twice_is_refused(work):
 
 
 def test_step_annotation_without_base_step_size(work):
-    ssp = craft(work, "nostep.ssp", ssd=lambda t: t.replace(' baseStepSize="0.0001"', ""))
+    ssp = craft(work, "nostep.ssp", ssd=lambda t: t.replace(' baseStepSize="0.001"', ""))
     run_and_validate(work, ssp, "FixedStepAlgorithm has no baseStepSize")
 
 

@@ -85,6 +85,8 @@ class ComputedTorqueParams(Parameters):
     # velocity observer: the super-twisting observer (Davila, Fridman, Levant 2005), as FiniteTimeController's
     sto_L: tuple = param((100.0, 1000.0, 2000.0), quantity="acceleration", **_POSITIVE,
                          description="super-twisting bound L")
+    second_order_observers: bool = param(True, description="the super-twisting velocity extrapolated with the known "
+                                                           "command change (as the finite-time controller's)")
     discretization: str = param("implicit", choices=DISCRETIZATIONS,
                                 description="discretisation of the super-twisting observer: explicit or implicit Euler (E4)")
     x_hat0: tuple = param((0.0, 0.0, 0.0), quantity="position", description="initial position estimate",
@@ -127,8 +129,10 @@ class ComputedTorqueController:
     # --- state ----------------------------------------------------------------------------
     def reset(self):
         p = self.params
-        cls = ImplicitSuperTwistingObserver if p.discretization == "implicit" else SuperTwistingObserver
-        self.vobs = cls(p.sto_L, p.x_hat0, p.v_hat0)
+        if p.discretization == "implicit":
+            self.vobs = ImplicitSuperTwistingObserver(p.sto_L, p.x_hat0, p.v_hat0, known_input=p.second_order_observers)
+        else:
+            self.vobs = SuperTwistingObserver(p.sto_L, p.x_hat0, p.v_hat0)
         self.x_hold = [0.0, 0.0, 0.0]   # position held by c_tau of (16)
         self.started = False
         self._cache = None

@@ -14,6 +14,7 @@ EXAMPLES = {
     "plot": "ftmanip plot results/reference.csv --output results/figures",
     "study": "ftmanip study ablation",
     "build": "ftmanip build",
+    "docs": "ftmanip docs --check --fast\n  ftmanip docs --only 'study tswitch'",
     "run": "ftmanip run --output results/corrected.csv --plot results/figures\n"
            "  ftmanip run --replace controller=My.fmu --set plant.m1=1.2 --output results/mine.csv",
     "validate": "ftmanip validate fmus/Manipulator3DOF.fmu ssp/Manipulator_corrected.ssp",
@@ -97,6 +98,15 @@ def parser() -> argparse.ArgumentParser:
     from .studies import STUDIES
 
     st.add_argument("name", choices=STUDIES)
+
+    d = _sub(subs, "docs", "regenerate every generated table and figure of the docs and the README",
+             "Regenerate the generated blocks (<!-- ftmanip docs: NAME --> ... <!-- end -->) of README.md and "
+             "docs/*.md, and the report's figures; with --check, write nothing and list the stale blocks "
+             "(exit 1 if any).  ftmanip.report.")
+    d.add_argument("--check", action="store_true", help="compare instead of writing; exit 1 if a block is stale")
+    d.add_argument("--fast", action="store_true", help="only the blocks that take under a minute")
+    d.add_argument("--only", action="append", metavar="NAME", help="only this block (repeatable), e.g. 'study hold'")
+    d.add_argument("--no-figures", dest="figures", action="store_false", help="tables only")
 
     b = _sub(subs, "build", "build the FMUs and the SSPs",
              "Build fmus/*.fmu from the sources under fmus/ and pack ssp/*.ssp; skips what is up to date.")
@@ -209,6 +219,21 @@ def cmd_study(a):
     from .studies import markdown
 
     print(markdown(a.name))
+
+
+def cmd_docs(a):
+    from .layout import root as checkout
+    from .report import figures, regenerate
+
+    root = checkout()
+    findings = regenerate(root, only=a.only, fast=a.fast, check=a.check, log=lambda m: print(m, file=sys.stderr))
+    if a.check:
+        for f in findings:
+            print(f)
+        if findings:
+            raise SystemExit(1)
+    elif a.figures and not a.only:
+        figures(root, log=lambda m: print(m, file=sys.stderr))
 
 
 def cmd_build(a):
@@ -334,7 +359,7 @@ def _one_line(exc) -> str:
 
 
 COMMANDS = {"reference": cmd_reference, "plot": cmd_plot, "study": cmd_study, "build": cmd_build,
-            "run": cmd_run, "validate": cmd_validate, "sweep": cmd_sweep}
+            "docs": cmd_docs, "run": cmd_run, "validate": cmd_validate, "sweep": cmd_sweep}
 
 
 def _one_line_warning(message, category, filename, lineno, file=None, line=None):

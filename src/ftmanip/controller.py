@@ -80,6 +80,12 @@ class ControllerParams(Parameters):
     filter_time: float = param(0.01, unit="s", **_POSITIVE, description="time constant of the disturbance-estimate filter")
     discretization: str = param("implicit", choices=DISCRETIZATIONS,
                                 description="discretisation of the sliding-mode terms: explicit or implicit Euler (E4)")
+    hold_midpoint: bool = param(False, description="sample-and-hold compensation: (12) evaluated at the middle of "
+                                                   "the hold interval, t_k + h/2, from a prediction")
+    second_order_observers: bool = param(False, description="implicit observers second-order exact under a held "
+                                                            "command: the trapezoidal rule for the known terms of (9), "
+                                                            "the super-twisting velocity extrapolated with the known "
+                                                            "command change", eq="(9)")
     # start-up switch (16)
     t_switch: float = param(4.2, unit="s", min=0.0, description="switch time Tc: c_tau before, (12) after", eq="(16)")
     hold_kp: tuple = param((300.0, 20.0, 20.0), quantity="stiffness", min=0.0,
@@ -130,15 +136,22 @@ class FiniteTimeController:
             self.vobs = PaperVelocityObserver(p.sigma0, p.sigma2, p.sigma3, p.xi, p.kappa, p.beta0,
                                               p.x_hat0, p.v_hat0)
         elif self._implicit:
-            self.vobs = ImplicitSuperTwistingObserver(p.sto_L, p.x_hat0, p.v_hat0)
+            self.vobs = ImplicitSuperTwistingObserver(p.sto_L, p.x_hat0, p.v_hat0, known_input=p.second_order_observers)
         else:
             self.vobs = SuperTwistingObserver(p.sto_L, p.x_hat0, p.v_hat0)
-        self.dobs = (ImplicitDisturbanceObserver if self._implicit else DisturbanceObserver)(p.k, p.gamma, p.c)
+        if self._implicit:
+            self.dobs = ImplicitDisturbanceObserver(p.k, p.gamma, p.c, trapezoidal=p.second_order_observers)
+        else:
+            self.dobs = DisturbanceObserver(p.k, p.gamma, p.c)
         self.q = [0.0, 0.0, 0.0]        # tau_s = q - Phi
         self.taud_f = [0.0, 0.0, 0.0]   # filtered tau_d_hat (the usable estimate)
         self.taud_r = [0.0, 0.0, 0.0]   # its rate (state of the type-2 filter)
         self.delta_u = [0.0, 0.0, 0.0]  # previous sample's u - tau (E5, as printed)
         self.x_hold = [0.0, 0.0, 0.0]   # position held by c_tau of (16)
+        self.ad_prev = [0.0, 0.0, 0.0]  # a_d at the last sample and the step since (hold_midpoint)
+        self.h_prev = [0.0]
+        self.u_prev = [0.0, 0.0, 0.0]   # u_{k-1} and M_{k-1} (second_order_observers)
+        self.m_prev = [0.0, 0.0, 0.0]
         self.started = False
         self._cache = None
         self.u = [0.0] * 3
@@ -147,7 +160,7 @@ class FiniteTimeController:
         self.s = [0.0] * 3
         self.omega = list(p.omega0)
 
-    _OWN_STATE = ("q", "taud_f", "taud_r", "delta_u", "x_hold")
+    _OWN_STATE = ("q", "taud_f", "taud_r", "delta_u", "x_hold", "ad_prev", "h_prev", "u_prev", "m_prev")
 
     def get_state(self) -> dict:
         """Every evolving state, JSON-serialisable (floats round-trip exactly through repr)."""
@@ -197,11 +210,39 @@ class FiniteTimeController:
         ev = [vh[0] - vd[0], vh[1] - vd[1], vh[2] - vd[2]]
         ex = [x[0] - xd[0], x[1] - xd[1], x[2] - xd[2]]
         beta, kappa_s = self._bounds(s3, p, lam, vh[2])
-        w, phi_hat = self.dobs.estimate(ev, f, beta, vd)              # (9)
+        if self._implicit:
+            u0 = self.u_prev                                      # u_{k-1}, held until now
+            w, phi_hat = self.dobs.estimate(ev, f, beta, vd,      # (9)
+                                            (p11 * u0[0], p22 * u0[1] + p23 * u0[2], p23 * u0[1] + p33 * u0[2]))
+        else:
+            w, phi_hat = self.dobs.estimate(ev, f, beta, vd)
+        hp = self.h_prev[0]
+        mid = P.hold_midpoint and hp > 0.0 and self.started and t >= P.t_switch - 1e-9
+        if mid:
+            # u_k is held over [t_k, t_k + h]: take (12) at t_k + h/2 so that the held value is the
+            # interval's mean to O(h^2), not its start value (O(h)).  Prediction with a = a_d
+            # (tracking), the reference's jerk from the last two samples, the disturbance
+            # estimate (centred at t_k - h/2) led by h along its filter's rate.
+            hm = 0.5 * hp
+            adp = self.ad_prev
+            jd = [(ad[j] - adp[j]) / hp for j in range(3)]
+            xm = [x[j] + hm * (vh[j] + 0.5 * hm * ad[j]) for j in range(3)]
+            vm = [vh[j] + hm * ad[j] for j in range(3)]
+            exl = [xm[j] - (xd[j] + hm * (vd[j] + 0.5 * hm * ad[j])) for j in range(3)]
+            evl = [vm[j] - (vd[j] + hm * (ad[j] + 0.5 * hm * jd[j])) for j in range(3)]
+            adl = [ad[j] + hm * jd[j] for j in range(3)]
+            _, (n22, n23, n33), pl, _, (h2, h3) = model.at(xm[2], vm[1], vm[2])
+            l11, l22, l23, l33 = pl
+            fl = [-l11 * model.weight, -(l22 * h2 + l23 * h3), -(l23 * h2 + l33 * h3)]
+            tf, rf = self.taud_f, self.taud_r
+            td = [tf[j] + hp * rf[j] for j in range(3)]
+        else:
+            l11, l22, l23, l33 = p
+            exl, evl, adl, fl, n22, n23, n33 = ex, ev, ad, f, m22, m23, m33
+            td = self.taud_f
 
         if P.filtered_tau_s:                                      # Phi = -p taud_hat_f (E4)
-            td = self.taud_f
-            Phi = [-p11 * td[0], -(p22 * td[1] + p23 * td[2]), -(p23 * td[1] + p33 * td[2])]
+            Phi = [-l11 * td[0], -(l22 * td[1] + l23 * td[2]), -(l23 * td[1] + l33 * td[2])]
         else:
             Phi = phi_hat
         # s = w + Phi + tau_s = w + q, (22); q' = -eps s - varsigma sig^c(s) - kappa_s sgn(s)
@@ -226,11 +267,11 @@ class FiniteTimeController:
             wx, wv, c2 = self._wx, self._wv, 2.0 - self._wx
             r = [0.0, 0.0, 0.0]
             for j in range(3):
-                e = ev[j]
-                psi = _copysign(abs(e) ** c2, e) / c2 + ex[j]
-                r[j] = (-f[j] - _copysign(abs(e) ** wx, e) - _copysign(abs(psi) ** wv, psi)
-                        + ad[j] + tau_s[j])
-            tau = [model.m11 * r[0], m22 * r[1] + m23 * r[2], m23 * r[1] + m33 * r[2]]
+                e = evl[j]
+                psi = _copysign(abs(e) ** c2, e) / c2 + exl[j]
+                r[j] = (-fl[j] - _copysign(abs(e) ** wx, e) - _copysign(abs(psi) ** wv, psi)
+                        + adl[j] + tau_s[j])
+            tau = [model.m11 * r[0], n22 * r[1] + n23 * r[2], n23 * r[1] + n33 * r[2]]
             if P.delta_u_feedback:
                 du = self.delta_u
                 tau = [tau[0] - du[0], tau[1] - du[1], tau[2] - du[2]]
@@ -240,9 +281,16 @@ class FiniteTimeController:
 
         self.u, self.tau, self.s, self.omega = u, tau, s, w
         self.taud_hat = list(self.taud_f)
-        # tau_d_hat = -p^-1 phi_hat (9), unfiltered, for the filter update
-        td_raw = [-model.m11 * phi_hat[0], -(m22 * phi_hat[1] + m23 * phi_hat[2]),
-                  -(m23 * phi_hat[1] + m33 * phi_hat[2])]
+        # tau_d_hat = -p^-1 phi_hat (9), unfiltered, for the filter update; phi_hat is the mean over
+        # the last step, so second order takes M at its middle, (M_{k-1} + M_k) / 2
+        if P.second_order_observers and hp > 0.0:
+            mp = self.m_prev
+            a22, a23, a33 = 0.5 * (m22 + mp[0]), 0.5 * (m23 + mp[1]), 0.5 * (m33 + mp[2])
+        else:
+            a22, a23, a33 = m22, m23, m33
+        td_raw = [-model.m11 * phi_hat[0], -(a22 * phi_hat[1] + a23 * phi_hat[2]),
+                  -(a23 * phi_hat[1] + a33 * phi_hat[2])]
+        self._m_now = (m22, m23, m33)
         self._cache = (x, vd, ad, ev, f, pu, w, phi_hat, td_raw, s, q, kappa_s)
         return u
 
@@ -270,6 +318,10 @@ class FiniteTimeController:
             rf[j] += k2 * e
         u, tau = self.u, self.tau
         self.delta_u = [u[0] - tau[0], u[1] - tau[1], u[2] - tau[2]]
+        self.ad_prev = list(ad)
+        self.h_prev = [h]
+        self.u_prev = list(u)
+        self.m_prev = list(self._m_now)
         self.started = True
         self._cache = None
 

@@ -213,12 +213,20 @@ class ImplicitSuperTwistingObserver(_State):
     a constant acceleration and so second-order accurate, also for varying steps.  (A trapezoidal
     x_hat' instead has a pole at z = -1 and rings.)  ``correct(x_k)`` at the sample (direct feedthrough from the measured
     x_k), ``predict(h, F)`` after it.
+
+    With ``known_input`` only the unknown part of the acceleration, a - F, is taken as constant:
+    the known part F (the model with the held command) may jump at every sample.  Then
+    (m_k - m_{k-1}) = (h_{k-2} a_{k-2} + h_{k-1} a_{k-1}) / 2 gives the unknown part, and
+    v_hat_k = m_k + (h/2)(F_{k-1} + unknown part): exact for a constant disturbance under any
+    command, where the plain extrapolation is off by (h/4) times the command's jump in
+    acceleration for one sample (at 1 ms, a 5 N kick of the disturbance estimate at the switch (16)).
     """
 
-    __slots__ = ("lam1", "lam2", "x_hat", "v_hat", "m", "m_prev", "F", "x_pred", "v_pred", "h", "h_prev")
-    STATE = ("x_hat", "v_hat", "m", "m_prev", "F", "x_pred", "v_pred", "h", "h_prev")
+    __slots__ = ("lam1", "lam2", "x_hat", "v_hat", "m", "m_prev", "F", "F_prev", "x_pred", "v_pred", "h", "h_prev",
+                 "known_input")
+    STATE = ("x_hat", "v_hat", "m", "m_prev", "F", "F_prev", "x_pred", "v_pred", "h", "h_prev")
 
-    def __init__(self, L, x_hat0, v_hat0):
+    def __init__(self, L, x_hat0, v_hat0, known_input=False):
         self.lam1 = [1.5 * _sqrt(Lj) for Lj in L]
         self.lam2 = [1.1 * Lj for Lj in L]
         self.x_hat = list(x_hat0)
@@ -226,6 +234,8 @@ class ImplicitSuperTwistingObserver(_State):
         self.m = list(v_hat0)
         self.m_prev = list(v_hat0)
         self.F = [0.0, 0.0, 0.0]
+        self.F_prev = [0.0, 0.0, 0.0]
+        self.known_input = known_input
         self.x_pred = list(x_hat0)
         self.v_pred = list(v_hat0)
         self.h = 0.0  # step since the last correction (0: nothing to correct yet)
@@ -252,7 +262,10 @@ class ImplicitSuperTwistingObserver(_State):
                 e = S * r * r
             xh[j] = x[j] - e
             mj = m[j] = vp[j] + h * l2 * S
-            if hp > 0.0:
+            if hp > 0.0 and self.known_input:
+                unknown = ((mj - mp[j]) - 0.5 * (hp * self.F_prev[j] + h * F[j])) / (0.5 * (h + hp))
+                vh[j] = mj + 0.5 * h * (F[j] + unknown)
+            elif hp > 0.0:
                 vh[j] = mj + h * (mj - mp[j]) / (h + hp)
             else:  # first step: no earlier midpoint, use the step's own acceleration
                 vh[j] = mj + 0.5 * h * (F[j] + l2 * S)
@@ -262,6 +275,7 @@ class ImplicitSuperTwistingObserver(_State):
         m, hh = self.m, h * h
         self.m_prev = list(m)
         self.h_prev = self.h
+        self.F_prev = self.F
         F0, F1, F2 = self.F = [f[0] + pu[0], f[1] + pu[1], f[2] + pu[2]]
         self.x_pred = [xh[0] + h * m[0] + hh * F0, xh[1] + h * m[1] + hh * F1, xh[2] + h * m[2] + hh * F2]
         self.v_pred = [m[0] + h * F0, m[1] + h * F1, m[2] + h * F2]
@@ -277,32 +291,47 @@ class ImplicitDisturbanceObserver(_State):
     w_k = zeta_pred - v_hat_k - h (K w_k + gamma sig^c(w_k) + (beta + |f|) S_k), solved by
     :func:`implicit_sgn_step`; then phi_hat_k = -K w_k - f - gamma sig^c(w_k) - (beta+|f|) S_k.
     ``z`` holds zeta_pred between samples.
+
+    On the sliding set phi_hat_k is the equivalent injection, the mean of phi over the last step,
+    less the error of the quadrature of the known terms f and p u.  With ``trapezoidal`` both are
+    integrated by the trapezoidal rule (f as (f_{k-1} + f_k)/2, p u_{k-1} as (p_{k-1} + p_k)
+    u_{k-1}/2): phi_hat_k is then phi(t_k - h/2) to O(h^2) instead of O(h) (at h = 1 ms the
+    estimate's error falls threefold on joint 3, ``ftmanip study rate``).
     """
 
-    __slots__ = ("k", "gamma", "c", "z", "h")
-    STATE = ("z", "h")
+    __slots__ = ("k", "gamma", "c", "z", "h", "trapezoidal", "f_prev", "pu_prev")
+    STATE = ("z", "h", "f_prev", "pu_prev")
 
-    def __init__(self, k, gamma, c, z0=(0.0, 0.0, 0.0)):
+    def __init__(self, k, gamma, c, z0=(0.0, 0.0, 0.0), trapezoidal=False):
         self.k = k
         self.gamma = gamma
         self.c = c
         self.z = list(z0)  # z predicted for the next sample (before its implicit part)
         self.h = 0.0
+        self.trapezoidal = trapezoidal
+        self.f_prev = [0.0, 0.0, 0.0]   # f and p u at the last sample (trapezoidal rule)
+        self.pu_prev = [0.0, 0.0, 0.0]
 
     def start(self, ev0, w0, vd0):
         """Start from w(0) = w0 at the first sample: zeta(0) = z(0) + v_d(0) = e_v(0) + w(0) + v_d(0)."""
         self.z = [(ev0[j] + w0[j]) + vd0[j] for j in range(3)]
 
-    def estimate(self, ev, f, beta, vd):
-        """(w_k, phi_hat_k); does not change the state (may be called again at the sample)."""
+    def estimate(self, ev, f, beta, vd, pu_held=None):
+        """(w_k, phi_hat_k); does not change the state (may be called again at the sample).
+        ``pu_held``: p(x_k) u_{k-1}, the held command through the new inertia (trapezoidal rule)."""
         h, k, gamma, c, z = self.h, self.k, self.gamma, self.c, self.z
         hk, hg = h * k, h * gamma
         w = [0.0, 0.0, 0.0]
         phi = [0.0, 0.0, 0.0]
+        trap = self.trapezoidal and h > 0.0 and pu_held is not None
+        fp, pp = self.f_prev, self.pu_prev
         for j in (0, 1, 2):
             fj = f[j]
             G = beta[j] + abs(fj)
             b = z[j] - vd[j] - ev[j]
+            if trap:
+                b += 0.5 * h * (pu_held[j] - pp[j])
+                fj = 0.5 * (fj + fp[j])
             if h == 0.0:
                 wj = b
                 S = sgn(wj)
@@ -316,3 +345,5 @@ class ImplicitDisturbanceObserver(_State):
         self.z = [w[0] + ev[0] + vd[0] + h * pu[0], w[1] + ev[1] + vd[1] + h * pu[1],
                   w[2] + ev[2] + vd[2] + h * pu[2]]
         self.h = h
+        self.f_prev = list(f)
+        self.pu_prev = list(pu)

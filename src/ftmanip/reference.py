@@ -15,6 +15,7 @@ import time
 
 from .baseline import ComputedTorqueController
 from .controller import FiniteTimeController
+from .dynamics import ManipulatorModel
 from .encoder import Encoder
 from .plant import Plant
 from .results import Recorder
@@ -107,6 +108,7 @@ def simulate(system, stop_time: float | None = None, step: float | None = None,
 
     The components are the system's: the plant, the trajectory, the controller (finite-time or
     computed torque) and, if the system has one, the encoder between plant.x and controller.x.
+    ``c32_as_printed``: E1's printed sign of C[3,2] in the plant and the controller's model.
     ``algorithm="jacobi"`` reproduces a Jacobi master: the plant gets the command the controller
     computed from the previous step's inputs (the FMU start values, zero, at t = 0).
     Raises :class:`Diverged` (carrying the rows so far) if a state becomes non-finite."""
@@ -122,6 +124,8 @@ def simulate(system, stop_time: float | None = None, step: float | None = None,
     check_recording(n_steps // every + 1, len(cols))
     plant = Plant(comps["Manipulator3DOF"].params, c32_as_printed=c32_as_printed)
     ctrl = CONTROLLERS[law.fmu][0](law.params)
+    if c32_as_printed:  # E1 as printed in the controller's internal model too
+        ctrl.model = ManipulatorModel(law.params.manipulator, c32_as_printed=True)
     ctrl_outputs = CONTROLLERS[law.fmu][1]
     traj = Trajectory(comps["ReferenceTrajectory"].params)
     sensor = Encoder(comps["Encoder"].params) if "Encoder" in comps else None

@@ -41,7 +41,10 @@ CORRECTED = Scenario(
         t_switch=0.25,
         u_upper=(JOINT1_U_UPPER, 80.0, 80.0),
         u_lower=(JOINT1_U_LOWER, 60.0, 60.0),
+        hold_midpoint=True,
+        second_order_observers=True,
     ),
+    step=1e-3,
     changes=(
         ("E1", "C[3,2] = +l2 l3 m3 sin(x3)/2 (Lagrangian of (4)); in the plant and the controller's model"),
         ("E2", "velocity observer: super-twisting (Davila, Fridman, Levant 2005) instead of (14)"),
@@ -49,6 +52,9 @@ CORRECTED = Scenario(
         ("E4", "implicit (backward) Euler discretisation of every sliding-mode term (no chattering), and the "
                "disturbance estimate in tau_s through a 5 ms type-2 filter (robust to a one-step command delay)"),
         ("E7", "switch time of (16) t_switch = 0.25 s, after the super-twisting observer has converged"),
+        ("S1", "sampled-data discretisation at a 1 kHz controller rate: (12) evaluated at the middle of the hold "
+               "interval and the disturbance observer's known terms by the trapezoidal rule (not a change of the "
+               "law: at h = 1 ms the tracking error falls from 2.4e-2 to 2.0e-3)"),
     ),
 )
 

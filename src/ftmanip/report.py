@@ -1,0 +1,131 @@
+"""The generated parts of the docs: every table and figure of docs/ and the README comes from
+one command, ``ftmanip docs``, so no number is typed by hand.
+
+A generated block in a Markdown file is delimited by two comments; the first names what
+generates it::
+
+    <!-- ftmanip docs: study convergence -->
+    | ... the table ... |
+    <!-- end -->
+
+Block names: ``study NAME`` (a table of ftmanip.studies), ``summary`` (the convergence line of
+``ftmanip run``), ``sweep SPEC`` (the tables of a robustness study, ftmanip.sweep.markdown).
+``ftmanip docs --check`` regenerates and compares instead of writing; the tests check every fast
+block (under a minute each, ftmanip.studies.STUDIES) this way, so a table that drifts from the
+code fails CI.
+"""
+
+from __future__ import annotations
+
+import re
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from .files import atomic_path
+
+BLOCK = re.compile(r"(<!-- ftmanip docs: (?P<name>[^>]*?) -->\n)(?P<body>.*?)(<!-- end -->)", re.S)
+DOCS = ("README.md", "docs")
+
+
+@dataclass(frozen=True)
+class Finding:
+    """A block whose committed text differs from what its generator gives now."""
+
+    path: Path
+    name: str
+
+    def __str__(self):
+        return f"{self.path}: block '{self.name}' is stale: regenerate it with ftmanip docs --only '{self.name}'"
+
+
+def documents(root: Path) -> list[Path]:
+    """The Markdown files that may hold generated blocks: the README and docs/*.md."""
+    out = [root / "README.md"] if (root / "README.md").is_file() else []
+    return out + sorted((root / "docs").glob("*.md"))
+
+
+def blocks(text: str) -> list[str]:
+    """Names of the generated blocks of a Markdown text, in order."""
+    return [m.group("name").strip() for m in BLOCK.finditer(text)]
+
+
+def is_fast(name: str) -> bool:
+    """True for a block that takes under a minute (checked by the tests)."""
+    from .studies import STUDIES
+
+    kind, _, arg = name.partition(" ")
+    if kind == "study":
+        return arg in STUDIES and STUDIES[arg][1]
+    return kind == "summary"
+
+
+def generate(name: str, root: Path) -> str:
+    """The Markdown of block ``name`` (without a final newline)."""
+    kind, _, arg = name.partition(" ")
+    if kind == "study":
+        from .studies import markdown
+
+        return markdown(arg)
+    if kind == "summary":
+        from . import metrics, reference
+        from .scenarios import CORRECTED
+
+        s = metrics.summarize(reference.simulate(CORRECTED))
+        return (f"`Ta {s.Ta:.3f} s, Tc {s.Tc:.3f} s, Ttol {s.Ttol:.3f} s; max |x - xd| for t >= 8.5 s: "
+                f"{', '.join(f'{e:.2e}' for e in s.tracking_max)}`")
+    if kind == "sweep":
+        from . import sweep
+
+        return sweep.markdown(root / arg)
+    raise ValueError(f"generated block {name!r}: unknown kind {kind!r} (allowed: study, summary, sweep)")
+
+
+def regenerate(root: Path, only=None, fast: bool = False, check: bool = False, log=print) -> list[Finding]:
+    """Regenerate the blocks of every document under ``root`` (``only``: these names; ``fast``: the
+    fast ones).  ``check``: write nothing, return the stale blocks.  Each block is generated once
+    even where several documents hold it."""
+    cache: dict[str, str] = {}
+    findings = []
+    for path in documents(root):
+        text = path.read_text()
+
+        def body(m):
+            name = m.group("name").strip()
+            if (only and name not in only) or (fast and not is_fast(name)):
+                return m.group(0)
+            if name not in cache:
+                t0 = time.perf_counter()
+                cache[name] = generate(name, root).rstrip("\n") + "\n"
+                log(f"{name}: {time.perf_counter() - t0:.1f} s")
+            if check and cache[name] != m.group("body"):
+                findings.append(Finding(path.relative_to(root), name))
+            return m.group(1) + cache[name] + m.group(4)
+
+        new = BLOCK.sub(body, text)
+        if not check and new != text:
+            with atomic_path(path) as tmp:
+                Path(tmp).write_text(new)
+            log(f"updated {path.relative_to(root)}")
+    if only:
+        missing = set(only) - set(cache)
+        if missing:
+            raise ValueError(f"no generated block named {', '.join(sorted(map(repr, missing)))} in the docs")
+    return findings
+
+
+def figures(root: Path, log=print) -> list[Path]:
+    """The report's figures: both scenarios' runs plotted into docs/figures/<scenario>/."""
+    from . import reference
+    from .plot import plot_results
+    from .scenarios import CORRECTED, PAPER
+
+    out = []
+    for sc in (CORRECTED, PAPER):
+        try:
+            r = reference.simulate(sc)
+        except reference.Diverged as exc:
+            r = exc.result
+        out += plot_results(r, root / "docs" / "figures" / sc.name)
+        log(f"figures: docs/figures/{sc.name}")
+    return out
