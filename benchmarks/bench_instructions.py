@@ -19,17 +19,17 @@ from pathlib import Path
 SSP = Path(__file__).resolve().parents[1] / "ssp" / "Manipulator_corrected.ssp"
 RUNS = {
     "ftmanip run (our master, 3 FMUs)":
-        f"import sys; from ftmanip.master import simulate; simulate({str(SSP)!r}, stop_time=float(sys.argv[1]))",
+        f"import sys; from ftmanip.master import simulate; simulate({str(SSP)!r}, stop_time=float(sys.argv[1]), step=float(sys.argv[2]))",
     "ftmanip reference (in-process, no FMI)":
         "import sys; from ftmanip import reference, scenarios; "
-        "reference.simulate(scenarios.CORRECTED, stop_time=float(sys.argv[1]))",
+        "reference.simulate(scenarios.CORRECTED, stop_time=float(sys.argv[1]), step=float(sys.argv[2]))",
 }
 
 
-def instructions(code: str, stop: float) -> int:
+def instructions(code: str, stop: float, step: float) -> int:
     with tempfile.TemporaryDirectory() as d:
         p = subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={d}/cg.out",
-                            sys.executable, "-c", code, repr(stop)],
+                            sys.executable, "-c", code, repr(stop), repr(step)],
                            capture_output=True, text=True, env={"PYTHONHASHSEED": "0", "PATH": "/usr/bin:/bin"})
     m = re.search(r"Collected : (\d+)", p.stderr)
     if p.returncode != 0 or not m:
@@ -46,7 +46,7 @@ def main():
     steps = round((a.t1 - a.t0) / a.step)
     jobs = [(name, code, t) for name, code in RUNS.items() for t in (a.t0, a.t1)]
     with ThreadPoolExecutor(2) as ex:
-        counts = list(ex.map(lambda j: instructions(j[1], j[2]), jobs))
+        counts = list(ex.map(lambda j: instructions(j[1], j[2], a.step), jobs))
     per = {}
     for i, name in enumerate(RUNS):
         per[name] = (counts[2 * i + 1] - counts[2 * i]) / steps

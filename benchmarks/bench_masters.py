@@ -1,8 +1,9 @@
-"""Wall time of the corrected scenario (10 s at its step, 1e5 macro steps) in every master, each
+"""Wall time of the corrected scenario (10 s at h = 1e-4 s, 1e5 macro steps: ten times the
+controller's default rate, the workload the cost per step is measured on) in every master, each
 in a fresh subprocess of this one run: our master (``ftmanip run``), the in-process reference
 (``ftmanip reference``), libcosim, fmpy's ``simulate_ssp`` and Ecos on the same .ssp.
 
-    python benchmarks/bench_masters.py [--stop-time 10] [--repeat 1] [--only]
+    python benchmarks/bench_masters.py [--stop-time 10] [--step 1e-4] [--repeat 1] [--only]
 
 Prints a Markdown table (wall seconds of the run itself, without process start and imports;
 microseconds per macro step; ratios to our master and to the reference).  Builds what is stale first.
@@ -16,17 +17,17 @@ import subprocess
 import sys
 
 RUN = {
-    "ftmanip run (our master, 3 FMUs)": "from ftmanip.master import simulate as f; f(SSP, stop_time=T)",
+    "ftmanip run (our master, 3 FMUs)": "from ftmanip.master import simulate as f; f(SSP, stop_time=T, step=H)",
     "ftmanip reference (in-process, no FMI)":
-        "from ftmanip import reference, scenarios; f = lambda: reference.simulate(scenarios.CORRECTED, stop_time=T)",
-    "libcosim (libcosimpy, pinned to one CPU)": "from ftmanip.external import run_libcosim as f; f(SSP, stop_time=T)",
-    "fmpy simulate_ssp": "from ftmanip.external import run_fmpy_ssp as f; f(SSP, stop_time=T)",
-    "Ecos (ecospy, pinned to one CPU)": "from ftmanip.external import run_ecos as f; f(SSP, stop_time=T)",
+        "from ftmanip import reference, scenarios; f = lambda: reference.simulate(scenarios.CORRECTED, stop_time=T, step=H)",
+    "libcosim (libcosimpy, pinned to one CPU)": "from ftmanip.external import run_libcosim as f; f(SSP, stop_time=T, step=H)",
+    "fmpy simulate_ssp": "from ftmanip.external import run_fmpy_ssp as f; f(SSP, stop_time=T, step=H)",
+    "Ecos (ecospy, pinned to one CPU)": "from ftmanip.external import run_ecos as f; f(SSP, stop_time=T, step=H)",
 }
 
 CHILD = """
 import json, sys, time
-SSP, T = sys.argv[1], float(sys.argv[2])
+SSP, T, H = sys.argv[1], float(sys.argv[2]), float(sys.argv[3])
 {setup}
 t0 = time.perf_counter()
 {call}
@@ -46,7 +47,7 @@ def child_source(stmt):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--stop-time", type=float, default=10.0)
-    ap.add_argument("--step", type=float, default=1e-4, help="only for the per-step figure (the SSP's step)")
+    ap.add_argument("--step", type=float, default=1e-4, help="communication step of every master")
     ap.add_argument("--repeat", type=int, default=1, help="best of N runs per master")
     ap.add_argument("--ssp", default="ssp/Manipulator_corrected.ssp")
     ap.add_argument("--only", action="store_true",
@@ -63,7 +64,7 @@ def main():
         for name, stmt in masters:
             if isinstance(best[name], str):
                 continue
-            p = subprocess.run([sys.executable, "-c", child_source(stmt), a.ssp, str(a.stop_time)],
+            p = subprocess.run([sys.executable, "-c", child_source(stmt), a.ssp, str(a.stop_time), str(a.step)],
                                capture_output=True, text=True)
             if p.returncode != 0:
                 best[name] = (p.stderr.strip().splitlines() or ["failed"])[-1]

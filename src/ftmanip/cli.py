@@ -92,9 +92,14 @@ def parser() -> argparse.ArgumentParser:
 
     st = _sub(subs, "study", "run a study of docs/paper-reproduction.md and print its table",
               "Run one study and print a Markdown table: convergence (Ta, Tc, Ttol of both scenarios), "
-              "step (error versus step), ablation (each correction undone), joint1 (E3 limits), "
-              "energy (E1: energy drift in free motion), jacobi (robustness to a one-step command delay), "
-              "controllers (finite-time against computed torque, nominal and under mismatch, friction, an encoder).")
+              "step (error versus step), rate (what the sampled-data discretisation S1 gives at 1 and 10 kHz), "
+              "ablation (each correction undone), joint1 (E3 limits), energy (E1: energy drift in free motion), "
+              "jacobi (robustness to a one-step command delay), controllers (finite-time against computed "
+              "torque, nominal and under mismatch, friction, an encoder), tswitch (the switch time of (16)), "
+              "hold (the start-up hold c_tau), divergence (what the printed configuration's overflow depends "
+              "on), bounds (lambda_max(M^-1), beta0/beta1 against the disturbance, the bound (15)), sliding "
+              "(when s and w are zero; the sliding-mode gains), transient (the start-up peaks).  "
+              "ftmanip docs puts every table in its place in the docs.")
     from .studies import STUDIES
 
     st.add_argument("name", choices=STUDIES)
@@ -231,7 +236,7 @@ def cmd_docs(a):
         for f in findings:
             print(f)
         if findings:
-            raise SystemExit(1)
+            raise CliError(f"{len(findings)} generated block(s) stale: run ftmanip docs")
     elif a.figures and not a.only:
         figures(root, log=lambda m: print(m, file=sys.stderr))
 

@@ -9,7 +9,9 @@ generates it::
     <!-- end -->
 
 Block names: ``study NAME`` (a table of ftmanip.studies), ``summary`` (the convergence line of
-``ftmanip run``), ``sweep SPEC`` (the tables of a robustness study, ftmanip.sweep.markdown).
+``ftmanip run``), ``sweep SPEC`` (the tables of a robustness study, ftmanip.sweep.markdown),
+``bench SCRIPT ARGS`` (what ``python benchmarks/SCRIPT ARGS`` prints: timings, machine-dependent,
+so regenerated but never checked).
 ``ftmanip docs --check`` regenerates and compares instead of writing; the tests check every fast
 block (under a minute each, ftmanip.studies.STUDIES) this way, so a table that drifts from the
 code fails CI.
@@ -18,6 +20,9 @@ code fails CI.
 from __future__ import annotations
 
 import re
+import shlex
+import subprocess
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -78,7 +83,17 @@ def generate(name: str, root: Path) -> str:
         from . import sweep
 
         return sweep.markdown(root / arg)
-    raise ValueError(f"generated block {name!r}: unknown kind {kind!r} (allowed: study, summary, sweep)")
+    if kind == "bench":
+        script, *args = shlex.split(arg)
+        path = root / "benchmarks" / script
+        if not script or "/" in script or not path.is_file():
+            raise ValueError(f"generated block {name!r}: no benchmark benchmarks/{script}")
+        p = subprocess.run([sys.executable, str(path), *args], cwd=root, capture_output=True, text=True)
+        if p.returncode != 0:
+            raise ValueError(f"generated block {name!r}: {script} failed: "
+                             f"{(p.stderr.strip().splitlines() or ['no output'])[-1]}")
+        return p.stdout.strip()
+    raise ValueError(f"generated block {name!r}: unknown kind {kind!r} (allowed: study, summary, sweep, bench)")
 
 
 def regenerate(root: Path, only=None, fast: bool = False, check: bool = False, log=print) -> list[Finding]:

@@ -113,7 +113,7 @@ ABLATIONS = {
     "S1b": ("first-order observers", dict(second_order_observers=False)),
 }
 # a variant that is not a correction (so not in the ablation): per-joint bounds of E4
-VARIANTS = {"E4 per joint": ("per-joint switching bounds beta0 ||p_j||", dict(per_joint_bounds=True))}
+VARIANTS = {"E4 per joint": ("per-joint switching bounds beta0 norm(p_j)", dict(per_joint_bounds=True))}
 
 
 def ablation():
@@ -191,7 +191,7 @@ def disturbance_bounds(scenario: Scenario = CORRECTED):
     v = np.column_stack([r[f"plant.v[{j}]"] for j in (1, 2, 3)])
     rate = d.dist_amp * d.dist_freq * np.cos(d.dist_freq * t)[:, None] + d.dist_pos_gain * v
     out = {}
-    for name, a in (("||tau_d||", np.linalg.norm(tau, axis=1)), ("||tau_d'||", np.linalg.norm(rate, axis=1))):
+    for name, a in (("norm(tau_d)", np.linalg.norm(tau, axis=1)), ("norm(tau_d')", np.linalg.norm(rate, axis=1))):
         after = t >= scenario.controller.t_switch
         k, ka = int(np.argmax(a)), int(np.argmax(np.where(after, a, -np.inf)))
         out[name] = (float(a[k]), float(t[k]), float(a[ka]), float(t[ka]))
@@ -405,14 +405,15 @@ def _controllers() -> str:
 
 
 def _tswitch() -> str:
-    lines = ["| t_switch (s) | Ta (s) | Tc (s) | Ttol (s) | tracking <= 1e-3 from (s) | abs(e3(10 s)) | max abs(x - xd), t >= 8.5 |",
+    lines = ["| t_switch (s) | Ta (s) | Tc (s) | Ttol (s) | tracking <= 1e-3 from (s) | abs(e3(10 s)) | "
+             "max abs(x - xd), t >= 8.5 (joints 1, 2, 3) |",
              "|---|---|---|---|---|---|---|"]
     for ts, s, t3, e3, t_div in t_switch_sweep():
         if s is None:
             lines.append(f"| {ts:g} | {_diverged(t_div)} | | | | | |")
         else:
             lines.append(f"| {ts:g} | {_fmt(s.Ta, '.3f')} | {_fmt(s.Tc, '.3f')} | {_fmt(s.Ttol, '.3f')} | "
-                         f"{_fmt(t3, '.3f')} | {_fmt(e3)} | {_fmt(max(s.tracking_max))} |")
+                         f"{_fmt(t3, '.3f')} | {_fmt(e3)} | {_vec(s.tracking_max)} |")
     return "\n".join(lines)
 
 
@@ -439,7 +440,7 @@ def _bounds() -> str:
     c = CORRECTED.controller
     lines = ["| quantity | value | against |", "|---|---|---|",
              f"| lambda_max(M^-1) over x3 in [0, 2 pi] | {lo:.1f} to {hi:.1f} | |"]
-    for name, bound, label in (("||tau_d||", c.beta0, "beta0"), ("||tau_d'||", c.beta1, "beta1")):
+    for name, bound, label in (("norm(tau_d)", c.beta0, "beta0"), ("norm(tau_d')", c.beta1, "beta1")):
         peak, t_peak, after, t_after = b[name]
         lines.append(f"| max {name}, corrected run | {peak:.2f} at t = {t_peak:.3f} s | {label} = {bound:g}: "
                      f"{'holds' if peak <= bound else 'violated'} |")
