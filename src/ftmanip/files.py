@@ -4,13 +4,15 @@ Every file ftmanip writes (results, figures, FMUs, SSPs, the master's C loop) go
 :func:`atomic_path`: it is written to a fresh temporary name in the destination's folder, flushed
 to disk and renamed over the destination.  A writer that fails, runs out of space or is
 interrupted leaves the previous file as it was and no temporary file behind; concurrent writers
-never share a temporary name.
+never share a temporary name.  A folder that is one output (the cross-check export) is built the
+same way, beside its destination, by :func:`atomic_dir`.
 """
 
 from __future__ import annotations
 
 import contextlib
 import os
+import shutil
 import stat
 import tempfile
 from pathlib import Path
@@ -54,6 +56,34 @@ def atomic_path(dest, mode: int | None = None):
         raise
     with contextlib.suppress(OSError):  # the rename itself to disk; not all file systems allow it
         _fsync(dest.parent)
+
+
+@contextlib.contextmanager
+def atomic_dir(dest):
+    """Yield a fresh empty folder beside ``dest``; if the block succeeds it replaces ``dest`` (an
+    existing ``dest`` is moved aside, the new folder renamed onto it, then the old one removed).
+    On any exception the new folder is removed and ``dest`` is untouched.  Between the two renames
+    ``dest`` is briefly absent; the old folder is then still whole under a ``.<name>.*.old`` name."""
+    dest = Path(dest)
+    tmp = Path(tempfile.mkdtemp(dir=dest.parent, prefix=f".{dest.name}.", suffix=".tmp"))
+    old = None
+    try:
+        yield tmp
+        os.chmod(tmp, 0o777 & ~_umask())  # mkdtemp's 0o700 is for the build, not the result
+        if dest.exists():
+            old = Path(tempfile.mkdtemp(dir=dest.parent, prefix=f".{dest.name}.", suffix=".old"))
+            os.replace(dest, old / dest.name)
+        os.replace(tmp, dest)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        if old is not None and not dest.exists():  # put the old folder back
+            with contextlib.suppress(OSError):
+                os.replace(old / dest.name, dest)
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
+        raise
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
 
 
 def check_output_file(path, inputs=()) -> Path:

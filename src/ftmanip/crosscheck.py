@@ -1,0 +1,349 @@
+"""Our FMUs in the layout of the FMI Cross-Check rules: ``ftmanip export-cross-check DIR``.
+
+The rules (FMI Cross-Check 4.1, as FMPy's ``fmpy.cross_check.validate_vendor_repo`` checks them)
+want, per exported FMU, a folder ``fmus/2.0/cs/linux64/<Tool>/<Version>/<Model>/`` with
+
+* ``<Model>.fmu`` (at most 10 MB),
+* ``<Model>_ref.opt``: ``StartTime``, ``StopTime``, ``StepSize`` (the communication step for a
+  co-simulation FMU), ``RelTol``, one ``name, value`` pair a line,
+* ``<Model>_ref.csv``: the exporting tool's own result over [StartTime, StopTime], at most 10
+  important variables recommended,
+* ``<Model>_in.csv`` when the FMU has inputs (linearly interpolated between its rows; FMPy's
+  cross-check skips an FMU with inputs and no input file),
+
+every file but the FMU at most 1 MB (10^6 bytes), CSV with a quoted header and C float literals,
+time first and non-decreasing.  An importer's result passes when at most 10 % of its samples lie
+outside a band around the reference (:func:`band_check`).
+
+That band is drawn from the reference resampled at 1000 points over [StartTime, StopTime]: a
+reference finer than (StopTime - StartTime) / 1000 adds nothing to it, a coarser one loses what
+the band can resolve (every tenth row of a 16 ms run, 0.16 s apart, failed on the plant's v[2]).
+So every reference here has 1001 rows, one per 1/1000 of the experiment.  The experiments and the
+reason for each choice are :data:`EXPERIMENTS`; the input signals are recorded from the closed
+loops of ``ftmanip.systems`` (in process, ``ftmanip.reference``), and each reference is the FMU
+simulated by fmpy with the input file as written, so it is the FMU's own behaviour under exactly
+the inputs an importer reads.
+
+The same files are committed as ``fmus/<Model>/<Model>_ref.csv`` and ``<Model>_in.csv``
+(``python -m ftmanip.fmi.readme --references`` rewrites them; the tests check they are current).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import shutil
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+TOOL = "ftmanip"
+FMI_VERSION, FMI_TYPE, PLATFORM = "2.0", "cs", "linux64"
+MAX_FILE_BYTES = 1_000_000        # validate_test_fmu: every file but the FMU
+MAX_FMU_BYTES = 10_000_000
+BAND_POINTS = 1000                # fmpy.cross_check.validate_result resamples the reference on these
+
+_J = (1, 2, 3)
+
+
+def _vec(name: str, source: str | None = None) -> dict:
+    """{name[j]: source[j]} for j = 1..3 (source None: the input is held at zero)."""
+    return {f"{name}[{j}]": (None if source is None else f"{source}[{j}]") for j in _J}
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """The cross-check experiment of one FMU.
+
+    Attributes
+    ----------
+    stop, step : float
+        StopTime and StepSize (the communication step) of ``_ref.opt``; StartTime is 0.
+    columns : tuple of str
+        The variables of ``_ref.csv`` (the rules recommend at most 10).
+    source : str or None
+        The system of ``ftmanip.systems`` whose closed loop the inputs are recorded from; None for
+        an FMU whose inputs stay at zero.
+    inputs : dict
+        {FMU input: recorded column of that loop, or None for zero}; empty for an FMU without inputs.
+    input_interval : float
+        Spacing of the rows of ``_in.csv`` (a multiple of the closed loop's step).
+    why : str
+        The reason for the choices, written into the ReadMe.
+    """
+
+    stop: float
+    step: float
+    columns: tuple
+    source: str | None = None
+    inputs: dict | None = None
+    input_interval: float | None = None
+    why: str = ""
+
+    rel_tol = 1e-6          # required by the rules; the FMUs step with fixed RK4 / sampled laws
+
+    @property
+    def ref_every(self) -> int:
+        """Communication points per reference row: (stop / step) / 1000."""
+        n = round(self.stop / self.step)
+        if n % BAND_POINTS:
+            raise ValueError(f"stop / step = {n} is not a multiple of {BAND_POINTS}")
+        return n // BAND_POINTS
+
+
+_CTRL_IN = {**_vec("x", "plant.x"), **_vec("xd", "trajectory.xd"), **_vec("vd", "trajectory.vd"),
+            **_vec("ad", "trajectory.ad")}
+
+EXPERIMENTS = {
+    "Manipulator3DOF": Experiment(
+        1.0, 1e-4, (*_vec("x"), *_vec("v"), *_vec("tau_d"), "energy"), "corrected",
+        {**_vec("u", "controller.u"), **_vec("tau_ext")}, 1e-4,
+        "The command u of the corrected closed loop (ftmanip run), one row per 0.1 ms step: an importer "
+        "stepping at StepSize sets exactly the values the controller applied, so the arm follows the closed "
+        "loop's trajectory (to 1e-13) instead of falling freely.  1 s: the start-up hold, the observers' "
+        "convergence and the first tracking transient; a longer record of u at 0.1 ms would exceed 1 MB."),
+    "FiniteTimeController": Experiment(
+        1.0, 1e-4, (*_vec("u"), *_vec("v_hat"), *_vec("taud_hat")), "corrected", _CTRL_IN, 1e-3,
+        "Inputs x, xd, vd, ad of the corrected closed loop every 1 ms (12 columns at 0.1 ms would exceed "
+        "1 MB; these signals are smooth, so linear interpolation changes little), stepped at the design step "
+        "0.1 ms.  Reference: the command and the two observers' estimates (v_hat, taud_hat of the paper's "
+        "Figs. 3 and 4), 9 variables."),
+    "ComputedTorqueController": Experiment(
+        1.0, 1e-4, (*_vec("u"), *_vec("x_hat"), *_vec("v_hat")), "baseline", _CTRL_IN, 1e-3,
+        "As for FiniteTimeController, recorded from the baseline closed loop (Manipulator_baseline).  "
+        "Reference: the command and the observer's estimates, 9 variables."),
+    "Encoder": Experiment(
+        1.0, 1e-4, tuple(_vec("y")), "encoder", _vec("x", "plant.x"), 1e-3,
+        "The joint positions of the encoder closed loop (Manipulator_encoder) every 1 ms, stepped at its "
+        "0.1 ms sample time; the reference y is quantized, noisy (seeded) and delayed by the FMU."),
+    "ReferenceTrajectory": Experiment(
+        10.0, 1e-2, (*_vec("xd"), *_vec("vd"), *_vec("ad")),
+        why="A function of time only: any step gives the same values; 10 ms over the DefaultExperiment's "
+            "10 s is one row per band point."),
+    "ClosedLoop": Experiment(
+        10.0, 1e-2, (*_vec("plant.x"), *_vec("controller.u"), *_vec("controller.taud_hat")), None,
+        _vec("plant.tau_ext"), None,
+        "The DefaultExperiment (the corrected scenario, 10 s, outputs every 10 ms; the FMU steps at 0.1 ms "
+        "inside, so the result does not depend on the communication step).  No external torque: the input "
+        "file holds plant.tau_ext at zero (FMPy's cross-check skips an FMU with inputs and no input file).  "
+        "Reference: the positions, the commands and the disturbance estimate, 9 of the 40 outputs."),
+}
+
+
+def model_dir(root, name: str, version: str | None = None) -> Path:
+    """``root/fmus/2.0/cs/linux64/ftmanip/<version>/<name>``."""
+    return tool_dir(root, version) / name
+
+
+def tool_dir(root, version: str | None = None) -> Path:
+    """Our tool-version folder of a cross-check repository ``root``: what an export replaces."""
+    from . import __version__
+
+    return Path(root) / "fmus" / FMI_VERSION / FMI_TYPE / PLATFORM / TOOL / (version or __version__)
+
+
+# ------------------------------------------------------------------------------------- files
+def _literal(v: float) -> str:
+    if not math.isfinite(v):
+        raise ValueError(f"{v!r} cannot be written: the cross-check CSV rules allow only finite numbers")
+    return repr(float(v))
+
+
+def write_csv(path, table: np.ndarray):
+    """A structured array as a cross-check CSV (quoted header, shortest round-trip literals),
+    atomically (:func:`ftmanip.files.atomic_path`)."""
+    from .files import atomic_path
+
+    names = table.dtype.names
+    lines = [",".join(f'"{n}"' for n in names)]
+    cols = [table[n].tolist() for n in names]
+    lines += [",".join(map(_literal, row)) for row in zip(*cols)]
+    with atomic_path(path) as tmp:
+        tmp.write_text("\n".join(lines) + "\n")
+
+
+def read_csv(path) -> np.ndarray:
+    """A cross-check CSV as a structured array (fmpy's reader, as importers use it)."""
+    from fmpy.util import read_csv as _read
+
+    return _read(str(path))
+
+
+def opt_text(exp: Experiment) -> str:
+    """The ``_ref.opt`` of an experiment."""
+    return (f"StartTime, 0.0\nStopTime, {exp.stop!r}\nStepSize, {exp.step!r}\nRelTol, {exp.rel_tol!r}\n"
+            f"OutputIntervalLength, {exp.stop / BAND_POINTS!r}\n")
+
+
+# ------------------------------------------------------------------------------ the signals
+def input_signal(name: str) -> np.ndarray | None:
+    """The input table of ``name``'s experiment (None for an FMU without inputs): recorded from the
+    closed loop of ``exp.source``, or zero at the start and the end."""
+    exp = EXPERIMENTS[name]
+    if not exp.inputs:
+        return None
+    dtype = [("time", float)] + [(n, float) for n in exp.inputs]
+    if exp.source is None:
+        table = np.zeros(2, dtype=dtype)
+        table["time"] = [0.0, exp.stop]
+        return table
+    from . import reference, systems
+
+    rec = reference.simulate(systems.get(exp.source), stop_time=exp.stop, output_interval=exp.input_interval)
+    table = np.zeros(len(rec), dtype=dtype)
+    # the recorder's times are k h summed; rounded they print as the grid they are (0.3, not 0.30000000000000004)
+    table["time"] = np.round(rec["time"], 12)
+    for fmu_name, column in exp.inputs.items():
+        if column is not None:
+            table[fmu_name] = rec[column]
+    return table
+
+
+def simulate(fmu, name: str, inputs: np.ndarray | None = None) -> np.ndarray:
+    """``fmu`` run by fmpy per its experiment: StartTime to StopTime, one communication step of
+    StepSize per output row, RelTol, the inputs (as read from ``_in.csv``); the variables of the
+    reference only.  This is both how the references are made and what the tests do as importer."""
+    from fmpy import simulate_fmu
+
+    exp = EXPERIMENTS[name]
+    return simulate_fmu(str(fmu), start_time=0.0, stop_time=exp.stop, output_interval=exp.step,
+                        relative_tolerance=exp.rel_tol, input=inputs, output=list(exp.columns))
+
+
+def thin(result: np.ndarray, name: str) -> np.ndarray:
+    """One row per band point: every ``ref_every``-th communication point, the last included."""
+    every = EXPERIMENTS[name].ref_every
+    if (len(result) - 1) % every:
+        raise ValueError(f"{name}: {len(result)} result rows do not thin to {BAND_POINTS + 1} rows")
+    return result[::every]
+
+
+def reference_result(fmu, name: str, inputs: np.ndarray | None = None) -> np.ndarray:
+    """The ``_ref.csv`` table of ``name``: its FMU simulated per the experiment, thinned."""
+    return thin(simulate(fmu, name, inputs), name)
+
+
+def band_check(result: np.ndarray, reference: np.ndarray, name: str) -> str | None:
+    """FMPy's cross-check comparison (``fmpy.cross_check.validate_result``) over the experiment of
+    ``name``: None if ``result`` passes, else the reason."""
+    import warnings
+
+    from fmpy.cross_check import validate_result
+
+    with warnings.catch_warnings():  # fmpy imports scipy.ndimage.filters, deprecated in SciPy 1.x
+        warnings.simplefilter("ignore", DeprecationWarning)
+        return validate_result(result=result, reference=reference, t_start=0.0, t_stop=EXPERIMENTS[name].stop)
+
+
+# ------------------------------------------------------------------------------------ export
+def readme_text(name: str, md) -> str:
+    """``ReadMe.txt`` of a model folder: what the FMU is, the experiment and why, how to reproduce."""
+    from . import __version__
+
+    exp = EXPERIMENTS[name]
+    if exp.source is not None:
+        origin = (f"{name}_in.csv: {', '.join(exp.inputs)} recorded every {exp.input_interval:g} s from the "
+                  f"closed loop Manipulator_{exp.source} of ftmanip (ftmanip.reference, no FMI)"
+                  + ("; tau_ext held at zero" if any(v is None for v in exp.inputs.values()) else "") + ".")
+    elif exp.inputs:
+        origin = f"{name}_in.csv: {', '.join(exp.inputs)} held at zero."
+    else:
+        origin = "No inputs."
+    in_opt = f" --input-file {name}_in.csv" if exp.inputs else ""
+    return f"""{name} {md.fmiVersion} co-simulation FMU exported by ftmanip {__version__} (pythonfmu 0.7.0)
+
+{md.description or ''}
+
+Part of ftmanip: the finite-time trajectory tracking controller of Chen, Yang, Zhang and Liu,
+"Finite-time trajectory tracking control for rigid 3-DOF manipulators with disturbances",
+IEEE Access 6 (2018), doi:10.1109/ACCESS.2018.2859435, as FMI 2.0 co-simulation FMUs.
+License: BSD-2-Clause.
+
+Requirements (linux64): a CPython >= 3.8 shared library (libpython3.N.so.1.0) installed; the
+FMU loads it itself when the host has no Python, and needs nothing else.
+
+Experiment ({name}_ref.opt): 0 to {exp.stop:g} s, communication step {exp.step:g} s.
+{origin}
+{name}_ref.csv: {', '.join(exp.columns)}, every {exp.stop / BAND_POINTS:g} s (1001 rows, one per
+point of the cross-check band), from fmpy simulating this FMU with these options and inputs.
+Why: {exp.why}
+
+Reproduce with FMPy:
+  fmpy simulate {name}.fmu --stop-time {exp.stop:g} --output-interval {exp.step:g}{in_opt} --output-file {name}_out.csv
+"""
+
+
+def _write_model(folder: Path, name: str, fmu: Path):
+    from fmpy import read_model_description
+
+    from .files import atomic_path
+
+    folder.mkdir()
+    with atomic_path(folder / f"{name}.fmu") as tmp:
+        shutil.copyfile(fmu, tmp)
+    with atomic_path(folder / f"{name}_ref.opt") as tmp:
+        tmp.write_text(opt_text(EXPERIMENTS[name]))
+    inputs = input_signal(name)
+    if inputs is not None:
+        write_csv(folder / f"{name}_in.csv", inputs)
+        inputs = read_csv(folder / f"{name}_in.csv")  # the reference sees what an importer reads
+    write_csv(folder / f"{name}_ref.csv", reference_result(fmu, name, inputs))
+    with atomic_path(folder / "ReadMe.txt") as tmp:
+        tmp.write_text(readme_text(name, read_model_description(str(fmu), validate=False)))
+
+
+def check_model_dir(folder) -> list[str]:
+    """Problems of one model folder by the rules: FMPy's ``validate_test_fmu``, and the sizes it
+    checks with paths made relative (its messages name absolute paths)."""
+    from fmpy.cross_check.validate_vendor_repo import validate_test_fmu
+
+    folder = Path(folder)
+    return [p.replace(str(folder) + os.sep, "") for p in validate_test_fmu(str(folder))]
+
+
+def check_destination(root) -> Path:
+    """Our tool-version folder under ``root``, checked before any work: its parent exists (created)
+    and is writable, and it is a folder if it exists.  Raises :class:`ftmanip.files.OutputError`."""
+    from .files import OutputError, check_output_dir
+
+    dest = tool_dir(root)
+    check_output_dir(dest.parent, what=f"cross-check folder {root}")
+    if dest.exists() and not dest.is_dir():
+        raise OutputError(f"cross-check folder {root}: {dest} exists and is not a folder")
+    return dest
+
+
+def export(root, progress=None) -> Path:
+    """Write the cross-check layout of every FMU of :data:`EXPERIMENTS` under ``root`` and return
+    our tool-version folder.
+
+    Parameters
+    ----------
+    root : path
+        The cross-check repository (or any folder): the FMUs go to
+        ``root/fmus/2.0/cs/linux64/ftmanip/<version>/<Model>/``.
+    progress : callable, optional
+        Called with each model folder once it is complete.
+
+    The whole tool-version folder is built beside its destination and replaces an existing one only
+    when every model is written and passes FMPy's ``validate_test_fmu``; other tools' and versions'
+    folders under ``root`` are not touched.  Raises :class:`ftmanip.files.OutputError` for a
+    destination that cannot be written (before any work), ValueError for a layout that breaks
+    the rules (then nothing is replaced).
+    """
+    from .build import build_fmus, fmu_path
+    from .files import atomic_dir
+
+    dest = check_destination(root)
+    list(build_fmus())  # stale FMUs are rebuilt: the export is of the checkout as it is
+    with atomic_dir(dest) as tmp:
+        for name in EXPERIMENTS:
+            folder = tmp / name
+            _write_model(folder, name, fmu_path(name))
+            problems = check_model_dir(folder)
+            if problems:
+                raise ValueError(f"{name}: the exported folder breaks the cross-check rules: {problems[0]}")
+            if progress is not None:
+                progress(dest / name)
+    return dest
