@@ -24,7 +24,6 @@ from fmpy import extract, read_model_description  # noqa: E402
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,  # noqa: E402
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
 from fmpy.fmi1 import calloc, free  # noqa: E402
-from fmpy.util import read_csv  # noqa: E402
 
 from ftmanip.build import ROOT, fmu_path  # noqa: E402
 from ftmanip.controller import ControllerParams, FiniteTimeController as Law  # noqa: E402
@@ -269,8 +268,6 @@ def _jobs_for(name, key, tmp):
     fmu = f"fmus/{name}.fmu"
     if key == "simulate":
         return [str(BIN / "fmpy"), "simulate", fmu]
-    if key == "simulate_out":
-        return [str(BIN / "fmpy"), "simulate", fmu, "--output-file", str(tmp / f"{name}_out.csv")]
     if key == "validate":
         return [str(BIN / "fmpy"), "validate", fmu]
     if key == "fmutool":
@@ -287,7 +284,6 @@ JOB_USERS = {
     "test_bundled_copy_mismatch_is_refused": ("mismatch",),
     "test_1000_instantiate_cycles_rss": ("rss",),
     "test_standalone_simulate_exits_0": ("simulate",),
-    "test_standalone_result_matches_reference": ("simulate_out",),
     "test_fmpy_validate_and_fmutool_check": ("validate", "fmutool"),
 }
 
@@ -737,20 +733,8 @@ def test_standalone_simulate_exits_0(jobs, name):
     rc, out, err = jobs.result(name, "simulate")
     assert rc == 0, err
     assert "error" not in (out + err).lower(), out + err
-
-
-@pytest.mark.parametrize("name", ALL)
-def test_standalone_result_matches_reference(jobs, name):
-    rc, out, err = jobs.result(name, "simulate_out")
-    assert rc == 0, err
-    got = rd.thin(read_csv(str(jobs.tmp / f"{name}_out.csv")))
-    ref = read_csv(str(rd.reference_path(name)))
-    assert got.dtype.names == ref.dtype.names
-    assert len(got) == len(ref) and np.array_equal(got["time"], ref["time"])
-    for col in ref.dtype.names[1:]:
-        scale = max(1.0, float(np.max(np.abs(ref[col]))))
-        err_ = np.max(np.abs(got[col] - ref[col]))
-        assert err_ <= 1e-9 * scale, (col, err_, scale)
+    # the reference results (fmus/<Name>/<Name>_ref.csv) are the cross-check export's:
+    # tests/test_cross_check.py
 
 
 # ==================================================================================== CLI, RSS

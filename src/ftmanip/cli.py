@@ -18,6 +18,7 @@ EXAMPLES = {
            "  ftmanip run --replace controller=My.fmu --set plant.m1=1.2 --output results/mine.csv",
     "validate": "ftmanip validate fmus/Manipulator3DOF.fmu ssp/Manipulator_corrected.ssp",
     "sweep": "ftmanip sweep studies/masses.toml --output results/masses.parquet --samples 20",
+    "export-cross-check": "ftmanip export-cross-check ../fmi-cross-check",
 }
 
 
@@ -137,6 +138,14 @@ def parser() -> argparse.ArgumentParser:
              "Check FMUs (fmpy validate, fmutool -check, ftmanip's own checks) and SSPs (XSD schemas, "
              "references); prints one line per finding.")
     v.add_argument("files", nargs="*", help="default: every fmus/*.fmu and ssp/*.ssp")
+
+    x = _sub(subs, "export-cross-check", "write the FMUs in the FMI Cross-Check layout",
+             "Write every FMU with its _ref.opt, _in.csv (inputs recorded from the closed loops), _ref.csv "
+             "(the FMU simulated by fmpy with that input) and ReadMe.txt to "
+             "DIR/fmus/2.0/cs/linux64/ftmanip/<version>/<Model>/, as the FMI Cross-Check rules want and "
+             "fmpy's validate_test_fmu checks.  Builds stale FMUs first.  An existing ftmanip/<version> folder "
+             "is replaced only by a complete new one; nothing else under DIR is touched.")
+    x.add_argument("dir", metavar="DIR", help="the cross-check repository (or any folder; created if missing)")
     return p
 
 
@@ -329,12 +338,24 @@ def cmd_validate(a):
     print("no problems found")
 
 
+def cmd_export_cross_check(a):
+    from .crosscheck import export
+
+    def done(name, folder):
+        sizes = ", ".join(f"{f.name} {f.stat().st_size / 1e3:.1f} kB" for f in sorted(folder.iterdir()))
+        print(f"{name}: {sizes}")
+
+    dest = export(a.dir, progress=done)
+    print(f"wrote {dest} (every model folder passes fmpy's validate_test_fmu)")
+
+
 def _one_line(exc) -> str:
     return " ".join(str(exc).split())
 
 
 COMMANDS = {"reference": cmd_reference, "plot": cmd_plot, "study": cmd_study, "build": cmd_build,
-            "run": cmd_run, "validate": cmd_validate, "sweep": cmd_sweep}
+            "run": cmd_run, "validate": cmd_validate, "sweep": cmd_sweep,
+            "export-cross-check": cmd_export_cross_check}
 
 
 def _one_line_warning(message, category, filename, lineno, file=None, line=None):

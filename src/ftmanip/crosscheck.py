@@ -125,8 +125,9 @@ EXPERIMENTS = {
         10.0, 1e-2, (*_vec("plant.x"), *_vec("controller.u"), *_vec("controller.taud_hat")), None,
         _vec("plant.tau_ext"), None,
         "The DefaultExperiment (the corrected scenario, 10 s, outputs every 10 ms; the FMU steps at 0.1 ms "
-        "inside, so the result does not depend on the communication step).  No external torque: the input "
-        "file holds plant.tau_ext at zero (FMPy's cross-check skips an FMU with inputs and no input file).  "
+        "inside, so any communication step that is a multiple of 0.1 ms gives the same result).  No external "
+        "torque: the input file holds plant.tau_ext at zero (FMPy's cross-check skips an FMU with inputs and "
+        "no input file).  "
         "Reference: the positions, the commands and the disturbance estimate, 9 of the 40 outputs."),
 }
 
@@ -239,39 +240,41 @@ def band_check(result: np.ndarray, reference: np.ndarray, name: str) -> str | No
 # ------------------------------------------------------------------------------------ export
 def readme_text(name: str, md) -> str:
     """``ReadMe.txt`` of a model folder: what the FMU is, the experiment and why, how to reproduce."""
+    import textwrap
+
     from . import __version__
 
     exp = EXPERIMENTS[name]
     if exp.source is not None:
-        origin = (f"{name}_in.csv: {', '.join(exp.inputs)} recorded every {exp.input_interval:g} s from the "
-                  f"closed loop Manipulator_{exp.source} of ftmanip (ftmanip.reference, no FMI)"
-                  + ("; tau_ext held at zero" if any(v is None for v in exp.inputs.values()) else "") + ".")
+        zero = [n for n, c in exp.inputs.items() if c is None]
+        origin = (f"{name}_in.csv: {', '.join(n for n in exp.inputs if n not in zero)} recorded every "
+                  f"{exp.input_interval:g} s from the closed loop Manipulator_{exp.source} of ftmanip (its "
+                  "in-process reference loop, equal to ftmanip run)"
+                  + (f"; {', '.join(zero)} held at zero." if zero else "."))
     elif exp.inputs:
         origin = f"{name}_in.csv: {', '.join(exp.inputs)} held at zero."
     else:
         origin = "No inputs."
     in_opt = f" --input-file {name}_in.csv" if exp.inputs else ""
-    return f"""{name} {md.fmiVersion} co-simulation FMU exported by ftmanip {__version__} (pythonfmu 0.7.0)
-
-{md.description or ''}
-
-Part of ftmanip: the finite-time trajectory tracking controller of Chen, Yang, Zhang and Liu,
-"Finite-time trajectory tracking control for rigid 3-DOF manipulators with disturbances",
-IEEE Access 6 (2018), doi:10.1109/ACCESS.2018.2859435, as FMI 2.0 co-simulation FMUs.
-License: BSD-2-Clause.
-
-Requirements (linux64): a CPython >= 3.8 shared library (libpython3.N.so.1.0) installed; the
-FMU loads it itself when the host has no Python, and needs nothing else.
-
-Experiment ({name}_ref.opt): 0 to {exp.stop:g} s, communication step {exp.step:g} s.
-{origin}
-{name}_ref.csv: {', '.join(exp.columns)}, every {exp.stop / BAND_POINTS:g} s (1001 rows, one per
-point of the cross-check band), from fmpy simulating this FMU with these options and inputs.
-Why: {exp.why}
-
-Reproduce with FMPy:
-  fmpy simulate {name}.fmu --stop-time {exp.stop:g} --output-interval {exp.step:g}{in_opt} --output-file {name}_out.csv
-"""
+    paragraphs = [
+        f"{name}: FMI {md.fmiVersion} co-simulation FMU exported by ftmanip {__version__} (pythonfmu 0.7.0). "
+        + (md.description or "").rstrip(".") + ".",
+        "Part of ftmanip: the finite-time trajectory tracking controller of Chen, Yang, Zhang and Liu, "
+        '"Finite-time trajectory tracking control for rigid 3-DOF manipulators with disturbances", IEEE Access 6 '
+        "(2018), doi:10.1109/ACCESS.2018.2859435, as FMI 2.0 co-simulation FMUs.  License: BSD-2-Clause.",
+        "Requirements (linux64): a CPython >= 3.8 shared library (libpython3.N.so.1.0) installed; the FMU loads "
+        "it itself when the host has no Python, and needs nothing else.",
+        f"Experiment ({name}_ref.opt): 0 to {exp.stop:g} s, communication step {exp.step:g} s.",
+        origin,
+        f"{name}_ref.csv: {', '.join(exp.columns)}, every {exp.stop / BAND_POINTS:g} s ({BAND_POINTS + 1} rows, "
+        "one per point of the cross-check band), from fmpy simulating this FMU with these options and inputs.",
+        f"Why: {exp.why}",
+    ]
+    text = "\n\n".join(textwrap.fill(p, 96) for p in paragraphs)
+    rows = "the output is" if exp.ref_every == 1 else f"every {exp.ref_every}th row of the output is"
+    return (f"{text}\n\nReproduce with FMPy ({rows} the reference):\n\n"
+            f"  fmpy simulate {name}.fmu --stop-time {exp.stop:g} --output-interval {exp.step:g}{in_opt} "
+            f"--output-file {name}_out.csv\n")
 
 
 def _write_model(folder: Path, name: str, fmu: Path):
@@ -324,7 +327,7 @@ def export(root, progress=None) -> Path:
         The cross-check repository (or any folder): the FMUs go to
         ``root/fmus/2.0/cs/linux64/ftmanip/<version>/<Model>/``.
     progress : callable, optional
-        Called with each model folder once it is complete.
+        Called as ``progress(name, folder)`` when a model's (still staged) folder is complete.
 
     The whole tool-version folder is built beside its destination and replaces an existing one only
     when every model is written and passes FMPy's ``validate_test_fmu``; other tools' and versions'
@@ -345,5 +348,5 @@ def export(root, progress=None) -> Path:
             if problems:
                 raise ValueError(f"{name}: the exported folder breaks the cross-check rules: {problems[0]}")
             if progress is not None:
-                progress(dest / name)
+                progress(name, folder)
     return dest
