@@ -104,7 +104,7 @@ def test_opt_inputs_and_reference_follow_the_rules(repo, name):
     inputs = [v.name for v in md.modelVariables if v.causality == "input"]
     assert opt["StartTime"] == 0.0 and opt["StepSize"] > 0
     assert ref["time"][0] == opt["StartTime"] and ref["time"][-1] == pytest.approx(opt["StopTime"], abs=1e-12)
-    assert len(ref) == xc.BAND_POINTS + 1 and np.all(np.diff(ref["time"]) > 0)
+    assert len(ref) == xc.REF_INTERVALS + 1 <= 1000 and np.all(np.diff(ref["time"]) > 0)
     assert set(ref.dtype.names[1:]) <= set(outputs) and len(ref.dtype.names) - 1 <= 10  # rules: <= 10 variables
     for col in ref.dtype.names[1:]:
         assert np.all(np.isfinite(ref[col])) and np.ptp(ref[col]) > 0, col  # every column shows something
@@ -150,22 +150,23 @@ def test_band_check_fails_when_the_reference_is_off(runs, name):
 
 def test_too_coarse_a_reference_fails():
     """What the old references were: the trajectory sampled 0.32 s apart fails the band check of a
-    10 s run (the 0.01 s reference passes, so do 0.16 s: the margin of the chosen sampling)."""
+    10 s run (the 0.02 s reference passes, so does 0.16 s: the margin of the chosen sampling)."""
     name = "ReferenceTrajectory"
     from ftmanip.build import fmu_path
 
     result = xc.simulate(fmu_path(name), name)
     ref = xc.thin(result, name)
     opt = {"StartTime": 0.0, "StopTime": xc.EXPERIMENTS[name].stop}
-    assert band(result, ref, opt) is None and band(result, ref[::16], opt) is None
-    assert '"xd[1]"' in band(result, ref[::32], opt)
+    assert band(result, ref, opt) is None and band(result, ref[::8], opt) is None
+    assert '"xd[1]"' in band(result, ref[::16], opt)
 
 
 def test_plant_driven_by_the_recorded_command_follows_the_closed_loop(runs):
     """The plant's input is the corrected loop's command at every 0.1 ms step, so its reference
     is that loop's trajectory (not a free fall)."""
     result, ref, opt = runs["Manipulator3DOF"]
-    loop = reference.simulate(systems.get("corrected"), stop_time=opt["StopTime"], output_interval=1e-3)
+    loop = reference.simulate(systems.get("corrected"), stop_time=opt["StopTime"],
+                              output_interval=opt["StopTime"] / (len(ref) - 1))
     assert np.allclose(loop["time"], ref["time"], rtol=0, atol=1e-12)
     for j in (1, 2, 3):
         assert np.max(np.abs(ref[f"x[{j}]"] - loop[f"plant.x[{j}]"])) < 1e-12

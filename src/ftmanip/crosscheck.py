@@ -15,10 +15,13 @@ every file but the FMU at most 1 MB (10^6 bytes), CSV with a quoted header and C
 time first and non-decreasing.  An importer's result passes when at most 10 % of its samples lie
 outside a band around the reference (:func:`band_check`).
 
-That band is drawn from the reference resampled at 1000 points over [StartTime, StopTime]: a
-reference finer than (StopTime - StartTime) / 1000 adds nothing to it, a coarser one loses what
-the band can resolve (every tenth row of a 16 ms run, 0.16 s apart, failed on the plant's v[2]).
-So every reference here has 1001 rows, one per 1/1000 of the experiment.  The experiments and the
+That band is drawn from the reference resampled at 1000 points over [StartTime, StopTime] and
+widened by +-10 of those points in time and 10 % of the variable's range: a reference finer than
+(StopTime - StartTime) / 1000 adds nothing to it, a much coarser one loses what the band resolves
+(every tenth row of a 16 ms run of the plant, 0.16 s apart, failed on its v[2]).  Every reference
+here has :data:`REF_INTERVALS` + 1 = 501 rows: half the band's resolution, which passes with
+margin (still with every 8th of these rows), and under the 1000 rows above which FMPy's
+cross-check report marks a file as large.  The experiments and the
 reason for each choice are :data:`EXPERIMENTS`; the input signals are recorded from the closed
 loops of ``ftmanip.systems`` (in process, ``ftmanip.reference``), and each reference is the FMU
 simulated by fmpy with the input file as written, so it is the FMU's own behaviour under exactly
@@ -43,6 +46,7 @@ FMI_VERSION, FMI_TYPE, PLATFORM = "2.0", "cs", "linux64"
 MAX_FILE_BYTES = 1_000_000        # validate_test_fmu: every file but the FMU
 MAX_FMU_BYTES = 10_000_000
 BAND_POINTS = 1000                # fmpy.cross_check.validate_result resamples the reference on these
+REF_INTERVALS = 500               # reference rows - 1 (see the module docstring)
 
 _J = (1, 2, 3)
 
@@ -85,11 +89,11 @@ class Experiment:
 
     @property
     def ref_every(self) -> int:
-        """Communication points per reference row: (stop / step) / 1000."""
+        """Communication points per reference row: (stop / step) / REF_INTERVALS."""
         n = round(self.stop / self.step)
-        if n % BAND_POINTS:
-            raise ValueError(f"stop / step = {n} is not a multiple of {BAND_POINTS}")
-        return n // BAND_POINTS
+        if n % REF_INTERVALS:
+            raise ValueError(f"stop / step = {n} is not a multiple of {REF_INTERVALS}")
+        return n // REF_INTERVALS
 
 
 _CTRL_IN = {**_vec("x", "plant.x"), **_vec("xd", "trajectory.xd"), **_vec("vd", "trajectory.vd"),
@@ -119,8 +123,8 @@ EXPERIMENTS = {
         "0.1 ms sample time; the reference y is quantized, noisy (seeded) and delayed by the FMU."),
     "ReferenceTrajectory": Experiment(
         10.0, 1e-2, (*_vec("xd"), *_vec("vd"), *_vec("ad")),
-        why="A function of time only: any step gives the same values; 10 ms over the DefaultExperiment's "
-            "10 s is one row per band point."),
+        why="A function of time only: any step gives the same values; the DefaultExperiment's 10 s in 10 ms "
+            "steps, one per point of the band."),
     "ClosedLoop": Experiment(
         10.0, 1e-2, (*_vec("plant.x"), *_vec("controller.u"), *_vec("controller.taud_hat")), None,
         _vec("plant.tau_ext"), None,
@@ -174,7 +178,7 @@ def read_csv(path) -> np.ndarray:
 def opt_text(exp: Experiment) -> str:
     """The ``_ref.opt`` of an experiment."""
     return (f"StartTime, 0.0\nStopTime, {exp.stop!r}\nStepSize, {exp.step!r}\nRelTol, {exp.rel_tol!r}\n"
-            f"OutputIntervalLength, {exp.stop / BAND_POINTS!r}\n")
+            f"OutputIntervalLength, {exp.stop / REF_INTERVALS!r}\n")
 
 
 # ------------------------------------------------------------------------------ the signals
@@ -216,7 +220,7 @@ def thin(result: np.ndarray, name: str) -> np.ndarray:
     """One row per band point: every ``ref_every``-th communication point, the last included."""
     every = EXPERIMENTS[name].ref_every
     if (len(result) - 1) % every:
-        raise ValueError(f"{name}: {len(result)} result rows do not thin to {BAND_POINTS + 1} rows")
+        raise ValueError(f"{name}: {len(result)} result rows do not thin to {REF_INTERVALS + 1} rows")
     return result[::every]
 
 
@@ -266,8 +270,9 @@ def readme_text(name: str, md) -> str:
         "it itself when the host has no Python, and needs nothing else.",
         f"Experiment ({name}_ref.opt): 0 to {exp.stop:g} s, communication step {exp.step:g} s.",
         origin,
-        f"{name}_ref.csv: {', '.join(exp.columns)}, every {exp.stop / BAND_POINTS:g} s ({BAND_POINTS + 1} rows, "
-        "one per point of the cross-check band), from fmpy simulating this FMU with these options and inputs.",
+        f"{name}_ref.csv: {', '.join(exp.columns)}, every {exp.stop / REF_INTERVALS:g} s ({REF_INTERVALS + 1} "
+        "rows, every other point of the cross-check band), from fmpy simulating this FMU with these options and "
+        "inputs.",
         f"Why: {exp.why}",
     ]
     text = "\n\n".join(textwrap.fill(p, 96) for p in paragraphs)
