@@ -104,7 +104,7 @@ def test_opt_inputs_and_reference_follow_the_rules(repo, name):
     inputs = [v.name for v in md.modelVariables if v.causality == "input"]
     assert opt["StartTime"] == 0.0 and opt["StepSize"] > 0
     assert ref["time"][0] == opt["StartTime"] and ref["time"][-1] == pytest.approx(opt["StopTime"], abs=1e-12)
-    assert len(ref) == xc.REF_INTERVALS + 1 <= 1000 and np.all(np.diff(ref["time"]) > 0)
+    assert len(ref) == xc.EXPERIMENTS[name].ref_rows and np.all(np.diff(ref["time"]) > 0)
     assert set(ref.dtype.names[1:]) <= set(outputs) and len(ref.dtype.names) - 1 <= 10  # rules: <= 10 variables
     for col in ref.dtype.names[1:]:
         assert np.all(np.isfinite(ref[col])) and np.ptp(ref[col]) > 0, col  # every column shows something
@@ -122,6 +122,10 @@ def test_opt_inputs_and_reference_follow_the_rules(repo, name):
 def test_importer_run_per_opt_passes_the_band_check(runs, name):
     result, ref, opt = runs[name]
     assert band(result, ref, opt) is None
+    # FMPy's cross-check runner scores with the older fmpy.util.validate_result: no outlier at all
+    from fmpy.util import validate_result as runner_score
+
+    assert runner_score(result, ref) == 0.0
     # the reference is the FMU's own behaviour under these inputs: at its rows the run is the same
     every = round((len(result) - 1) / (len(ref) - 1))
     assert np.array_equal(result["time"][::every], ref["time"])

@@ -18,10 +18,11 @@ outside a band around the reference (:func:`band_check`).
 That band is drawn from the reference resampled at 1000 points over [StartTime, StopTime] and
 widened by +-10 of those points in time and 10 % of the variable's range: a reference finer than
 (StopTime - StartTime) / 1000 adds nothing to it, a much coarser one loses what the band resolves
-(every tenth row of a 16 ms run of the plant, 0.16 s apart, failed on its v[2]).  Every reference
-here has :data:`REF_INTERVALS` + 1 = 501 rows: half the band's resolution, which passes with
-margin (still with every 8th of these rows), and under the 1000 rows above which FMPy's
-cross-check report marks a file as large.  The experiments and the
+(every tenth row of a 16 ms run of the plant, 0.16 s apart, failed on its v[2]).  The references
+here have 501 rows (``ref_rows`` of :class:`Experiment`), half the band's resolution, which passes
+with margin (still with every 8th of these rows) and stays under the 1000 rows above which FMPy's
+cross-check report marks a file as large; ClosedLoop's has 1001, as its 10 s hold the observers'
+start-up transients of a few ms.  The experiments and the
 reason for each choice are :data:`EXPERIMENTS`; the input signals are recorded from the closed
 loops of ``ftmanip.systems`` (in process, ``ftmanip.reference``), and each reference is the FMU
 simulated by fmpy with the input file as written, so it is the FMU's own behaviour under exactly
@@ -46,7 +47,6 @@ FMI_VERSION, FMI_TYPE, PLATFORM = "2.0", "cs", "linux64"
 MAX_FILE_BYTES = 1_000_000        # validate_test_fmu: every file but the FMU
 MAX_FMU_BYTES = 10_000_000
 BAND_POINTS = 1000                # fmpy.cross_check.validate_result resamples the reference on these
-REF_INTERVALS = 500               # reference rows - 1 (see the module docstring)
 
 _J = (1, 2, 3)
 
@@ -75,6 +75,8 @@ class Experiment:
         Spacing of the rows of ``_in.csv`` (a multiple of the closed loop's step).
     why : str
         The reason for the choices, written into the ReadMe.
+    ref_rows : int
+        Rows of ``_ref.csv`` (evenly spaced, both ends included).
     """
 
     stop: float
@@ -84,16 +86,21 @@ class Experiment:
     inputs: dict | None = None
     input_interval: float | None = None
     why: str = ""
+    ref_rows: int = 501
 
     rel_tol = 1e-6          # required by the rules; the FMUs step with fixed RK4 / sampled laws
 
     @property
     def ref_every(self) -> int:
-        """Communication points per reference row: (stop / step) / REF_INTERVALS."""
+        """Communication points per reference row."""
         n = round(self.stop / self.step)
-        if n % REF_INTERVALS:
-            raise ValueError(f"stop / step = {n} is not a multiple of {REF_INTERVALS}")
-        return n // REF_INTERVALS
+        if n % (self.ref_rows - 1):
+            raise ValueError(f"stop / step = {n} is not a multiple of ref_rows - 1 = {self.ref_rows - 1}")
+        return n // (self.ref_rows - 1)
+
+    @property
+    def ref_interval(self) -> float:
+        return self.stop / (self.ref_rows - 1)
 
 
 _CTRL_IN = {**_vec("x", "plant.x"), **_vec("xd", "trajectory.xd"), **_vec("vd", "trajectory.vd"),
@@ -111,16 +118,20 @@ EXPERIMENTS = {
         1.0, 1e-4, (*_vec("u"), *_vec("v_hat"), *_vec("taud_hat")), "corrected", _CTRL_IN, 1e-3,
         "Inputs x, xd, vd, ad of the corrected closed loop every 1 ms (12 columns at 0.1 ms would exceed "
         "1 MB; these signals are smooth, so linear interpolation changes little), stepped at the design step "
-        "0.1 ms.  Reference: the command and the two observers' estimates (v_hat, taud_hat of the paper's "
-        "Figs. 3 and 4), 9 variables."),
+        "0.1 ms.  The FMU runs with its default parameters (the rules set none): t_switch = 4.2 s as in the "
+        "paper, so this 1 s is the start-up law (16) with saturation and both observers; the law (11)-(12) "
+        "is in ClosedLoop's experiment (a longer run here would double the test's time).  Reference: the "
+        "command and the observers' estimates (v_hat, taud_hat of the paper's Figs. 3 and 4), 9 variables."),
     "ComputedTorqueController": Experiment(
         1.0, 1e-4, (*_vec("u"), *_vec("x_hat"), *_vec("v_hat")), "baseline", _CTRL_IN, 1e-3,
-        "As for FiniteTimeController, recorded from the baseline closed loop (Manipulator_baseline).  "
-        "Reference: the command and the observer's estimates, 9 variables."),
+        "As for FiniteTimeController, recorded from the baseline closed loop (Manipulator_baseline), whose "
+        "parameters are this FMU's defaults (t_switch = 0.25 s: the PD law from then on).  Reference: the "
+        "command and the observer's estimates, 9 variables."),
     "Encoder": Experiment(
         1.0, 1e-4, tuple(_vec("y")), "encoder", _vec("x", "plant.x"), 1e-3,
-        "The joint positions of the encoder closed loop (Manipulator_encoder) every 1 ms, stepped at its "
-        "0.1 ms sample time; the reference y is quantized, noisy (seeded) and delayed by the FMU."),
+        "The joint positions of the encoder closed loop (Manipulator_encoder) every 1 ms, stepped at 0.1 ms.  "
+        "With its default parameters the encoder is ideal (no quantization, noise or delay; the rules set no "
+        "parameters), so y is x at each step: this checks the sampling and the direct feedthrough."),
     "ReferenceTrajectory": Experiment(
         10.0, 1e-2, (*_vec("xd"), *_vec("vd"), *_vec("ad")),
         why="A function of time only: any step gives the same values; the DefaultExperiment's 10 s in 10 ms "
@@ -131,8 +142,10 @@ EXPERIMENTS = {
         "The DefaultExperiment (the corrected scenario, 10 s, outputs every 10 ms; the FMU steps at 0.1 ms "
         "inside, so any communication step that is a multiple of 0.1 ms gives the same result).  No external "
         "torque: the input file holds plant.tau_ext at zero (FMPy's cross-check skips an FMU with inputs and "
-        "no input file).  "
-        "Reference: the positions, the commands and the disturbance estimate, 9 of the 40 outputs."),
+        "no input file).  Reference: the positions, the commands and the disturbance estimate, 9 of the 40 "
+        "outputs, at every communication point (1001 rows): with every other one, 0.3 % of taud_hat[3]'s "
+        "samples fell outside the band of fmpy.util.validate_result (the older check FMPy's cross-check "
+        "runner uses) during the observers' start-up.", ref_rows=1001),
 }
 
 
@@ -178,7 +191,7 @@ def read_csv(path) -> np.ndarray:
 def opt_text(exp: Experiment) -> str:
     """The ``_ref.opt`` of an experiment."""
     return (f"StartTime, 0.0\nStopTime, {exp.stop!r}\nStepSize, {exp.step!r}\nRelTol, {exp.rel_tol!r}\n"
-            f"OutputIntervalLength, {exp.stop / REF_INTERVALS!r}\n")
+            f"OutputIntervalLength, {exp.ref_interval!r}\n")
 
 
 # ------------------------------------------------------------------------------ the signals
@@ -217,10 +230,11 @@ def simulate(fmu, name: str, inputs: np.ndarray | None = None) -> np.ndarray:
 
 
 def thin(result: np.ndarray, name: str) -> np.ndarray:
-    """One row per band point: every ``ref_every``-th communication point, the last included."""
-    every = EXPERIMENTS[name].ref_every
-    if (len(result) - 1) % every:
-        raise ValueError(f"{name}: {len(result)} result rows do not thin to {REF_INTERVALS + 1} rows")
+    """The reference rows of a run: every ``ref_every``-th communication point, the last included."""
+    exp = EXPERIMENTS[name]
+    every = exp.ref_every
+    if len(result) != (exp.ref_rows - 1) * every + 1:
+        raise ValueError(f"{name}: {len(result)} result rows do not thin to {exp.ref_rows} rows")
     return result[::every]
 
 
@@ -270,9 +284,8 @@ def readme_text(name: str, md) -> str:
         "it itself when the host has no Python, and needs nothing else.",
         f"Experiment ({name}_ref.opt): 0 to {exp.stop:g} s, communication step {exp.step:g} s.",
         origin,
-        f"{name}_ref.csv: {', '.join(exp.columns)}, every {exp.stop / REF_INTERVALS:g} s ({REF_INTERVALS + 1} "
-        "rows, every other point of the cross-check band), from fmpy simulating this FMU with these options and "
-        "inputs.",
+        f"{name}_ref.csv: {', '.join(exp.columns)}, every {exp.ref_interval:g} s ({exp.ref_rows} rows; the "
+        f"cross-check band has {BAND_POINTS} points), from fmpy simulating this FMU with these options and inputs.",
         f"Why: {exp.why}",
     ]
     text = "\n\n".join(textwrap.fill(p, 96) for p in paragraphs)
