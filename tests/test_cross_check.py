@@ -210,6 +210,12 @@ def test_bad_destination_is_one_line_nonzero_and_writes_nothing(tmp_path):
         assert r.stderr.count("\n") == 1 and "Traceback" not in r.stderr
         assert r.stderr.startswith("ftmanip export-cross-check: ") and "is not a folder" in r.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a-file"]
+    taken = xc.tool_dir(tmp_path / "repo")  # our version's folder is a file
+    taken.parent.mkdir(parents=True)
+    taken.write_text("x")
+    r = _cli(str(tmp_path / "repo"))
+    assert r.returncode == 1 and r.stderr.count("\n") == 1 and "exists and is not a folder" in r.stderr
+    assert taken.read_text() == "x" and sorted(p.name for p in taken.parent.iterdir()) == [taken.name]
     r = _cli()
     assert r.returncode == 2 and "DIR" in r.stderr and "Traceback" not in r.stderr
 

@@ -22,11 +22,12 @@ widened by +-10 of those points in time and 10 % of the variable's range: a refe
 here have 501 rows (``ref_rows`` of :class:`Experiment`), half the band's resolution, which passes
 with margin (still with every 8th of these rows) and stays under the 1000 rows above which FMPy's
 cross-check report marks a file as large; ClosedLoop's has 1001, as its 10 s hold the observers'
-start-up transients of a few ms.  The experiments and the
-reason for each choice are :data:`EXPERIMENTS`; the input signals are recorded from the closed
-loops of ``ftmanip.systems`` (in process, ``ftmanip.reference``), and each reference is the FMU
-simulated by fmpy with the input file as written, so it is the FMU's own behaviour under exactly
-the inputs an importer reads.
+start-up transients of a few ms.
+
+The experiments and the reason for each choice are :data:`EXPERIMENTS`.  The input signals are
+recorded from the closed loops of ``ftmanip.systems`` (in process, ``ftmanip.reference``), and
+each reference is the FMU simulated by fmpy with the input file as written, so it is the FMU's
+own behaviour under exactly the inputs an importer reads.
 
 The same files are committed as ``fmus/<Model>/<Model>_ref.csv`` and ``<Model>_in.csv``
 (``python -m ftmanip.fmi.readme --references`` rewrites them; the tests check they are current).
@@ -210,7 +211,7 @@ def input_signal(name: str) -> np.ndarray | None:
 
     rec = reference.simulate(systems.get(exp.source), stop_time=exp.stop, output_interval=exp.input_interval)
     table = np.zeros(len(rec), dtype=dtype)
-    # the recorder's times are k h summed; rounded they print as the grid they are (0.3, not 0.30000000000000004)
+    # k h as recorded; rounded, a grid time is always written as its short literal (0.3)
     table["time"] = np.round(rec["time"], 12)
     for fmu_name, column in exp.inputs.items():
         if column is not None:
