@@ -3,11 +3,14 @@ rules code (``validate_test_fmu``) and FMPy's band check (``fmpy.cross_check.val
 after an independent importer run that reads only the exported files (.opt, _in.csv).
 
 One export (through the CLI) into a folder that already holds a stale ftmanip folder and another
-tool's files serves every test; the importer runs happen once per model.
+tool's files serves every test; the importer runs happen once per model.  The rules (9.1.2) also
+want every FMU with inputs run in the FMI Compliance Checker with its _in.csv: that runs in a
+thread beside the fmpy runs (the checker is one of ../shared/hosts, as in test_c_hosts.py).
 """
 import os
 import subprocess
 import sys
+import threading
 import warnings
 from pathlib import Path
 
@@ -24,6 +27,9 @@ from ftmanip.build import FMU_NAMES  # noqa: E402
 from ftmanip.fmi import readme as rd  # noqa: E402
 
 NAMES = tuple(xc.EXPERIMENTS)
+WITH_INPUTS = tuple(n for n, e in xc.EXPERIMENTS.items() if e.source is not None)  # recorded inputs
+CHECKER = Path(__file__).resolve().parents[1].parent / "shared" / "hosts" / "bin" / "fmuCheck.linux64"
+CLEAN = {k: v for k, v in os.environ.items() if k not in ("LD_PRELOAD", "PYTHONHOME", "PYTHONPATH", "FTMANIP_LIBPYTHON")}
 
 
 def band(result, ref, opt):
@@ -49,8 +55,33 @@ def repo(built, tmp_path_factory):
     return root
 
 
+def _checker_runs(repo, work: Path, out: dict):
+    """The FMI Compliance Checker per .opt with the _in.csv, one model after the other; results
+    to ``work/<model>.csv``."""
+    for name in WITH_INPUTS:
+        d = xc.model_dir(repo, name)
+        opt = read_ref_opt_file(str(d / f"{name}_ref.opt"))
+        out[name] = subprocess.run([str(CHECKER), "-h", repr(opt["StepSize"]), "-s", repr(opt["StopTime"]),
+                                    "-i", str(d / f"{name}_in.csv"), "-o", str(work / f"{name}.csv"),
+                                    str(d / f"{name}.fmu")], env=CLEAN, capture_output=True, text=True,
+                                   timeout=300, cwd=work)
+
+
 @pytest.fixture(scope="module")
-def runs(repo):
+def checker(repo, tmp_path_factory):
+    """(thread, work folder, {model: CompletedProcess}) of the checker runs, started before the
+    fmpy runs of ``runs`` so that both share the cores."""
+    work = tmp_path_factory.mktemp("checker")
+    out = {}
+    thread = None
+    if CHECKER.exists():
+        thread = threading.Thread(target=_checker_runs, args=(repo, work, out), daemon=True)
+        thread.start()
+    yield thread, work, out
+
+
+@pytest.fixture(scope="module")
+def runs(repo, checker):
     """{model: (result, reference, opt)}: each FMU run as an importer would, from its folder only."""
     out = {}
     for name in NAMES:
@@ -134,6 +165,26 @@ def test_importer_run_per_opt_passes_the_band_check(runs, name):
         assert np.max(np.abs(result[col][::every] - ref[col])) <= 1e-9 * scale, col
 
 
+@pytest.mark.parametrize("name", WITH_INPUTS)
+def test_compliance_checker_with_the_input_file_is_clean_and_passes(repo, checker, runs, name):
+    """Rule 9.1.2: the FMI Compliance Checker run with _in.csv reports nothing, and its result (a
+    C importer's, 500 output points) passes the band check too."""
+    from test_generic_master import require
+
+    require(CHECKER)
+    thread, work, out = checker
+    thread.join(timeout=600)
+    r = out[name]
+    text = r.stdout + r.stderr
+    assert r.returncode == 0, text
+    assert "FMU reported:\n\t0 warning(s) and error(s)" in text, text
+    assert "Checker reported:\n\t0 Warning(s)\n\t0 Error(s)" in text, text
+    _, ref, opt = runs[name]
+    result = read_csv(str(work / f"{name}.csv"))
+    assert result["time"][-1] == pytest.approx(opt["StopTime"])
+    assert band(result, ref, opt) is None
+
+
 @pytest.mark.parametrize("name", NAMES)
 def test_band_check_fails_when_the_reference_is_off(runs, name):
     """Not vacuous: a shift of half a variable's range over the second half of the run fails;
@@ -201,45 +252,49 @@ def _cli(*args):
                           capture_output=True, text=True, timeout=120)
 
 
-def test_bad_destination_is_one_line_nonzero_and_writes_nothing(tmp_path):
+def test_bad_destination_is_one_line_nonzero_and_writes_nothing(tmp_path, capsys):
+    """As a process once (exit code, stderr), then in process (the same main) for the other cases."""
     f = tmp_path / "a-file"
     f.write_text("x")
-    for dest in (f, f / "below"):
-        r = _cli(str(dest))
-        assert r.returncode == 1 and r.stdout == ""
-        assert r.stderr.count("\n") == 1 and "Traceback" not in r.stderr
-        assert r.stderr.startswith("ftmanip export-cross-check: ") and "is not a folder" in r.stderr
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["a-file"]
+    r = _cli(str(f))
+    assert r.returncode == 1 and r.stdout == "" and "Traceback" not in r.stderr
+    assert r.stderr == f"ftmanip export-cross-check: cross-check folder {f}: {f} is not a folder\n"
     taken = xc.tool_dir(tmp_path / "repo")  # our version's folder is a file
     taken.parent.mkdir(parents=True)
     taken.write_text("x")
-    r = _cli(str(tmp_path / "repo"))
-    assert r.returncode == 1 and r.stderr.count("\n") == 1 and "exists and is not a folder" in r.stderr
-    assert taken.read_text() == "x" and sorted(p.name for p in taken.parent.iterdir()) == [taken.name]
+    for dest, says in ((f / "below", "is not a folder"), (tmp_path / "repo", "exists and is not a folder")):
+        capsys.readouterr()
+        assert cli.main(["export-cross-check", str(dest)]) == 1
+        out, err = capsys.readouterr()
+        assert out == "" and err.count("\n") == 1 and says in err, err
+    assert f.read_text() == "x" and taken.read_text() == "x"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a-file", "repo"]
+    assert sorted(p.name for p in taken.parent.iterdir()) == [taken.name]
     r = _cli()
     assert r.returncode == 2 and "DIR" in r.stderr and "Traceback" not in r.stderr
 
 
 def test_a_failing_export_leaves_the_previous_one_whole(repo, tmp_path, monkeypatch, capsys):
-    """A failure after the first model is written: the old folder stays exactly as it was, no
-    temporary folder is left, and the error is one line."""
+    """A failure after the first model folder is complete: the old folder stays exactly as it
+    was, no temporary folder is left, and the error is one line.  (The signals are the committed
+    ones, so that the failing export costs no simulation.)"""
     import shutil
 
     root = tmp_path / "repo"
     shutil.copytree(xc.tool_dir(repo), xc.tool_dir(root))
     before = {p.relative_to(root): p.read_bytes() for p in root.rglob("*") if p.is_file()}
-    real = xc.input_signal
-
-    def failing(name):
+    def inputs(name, recordings=None):
         if name == "FiniteTimeController":
             raise OSError("simulated failure while recording the controller's inputs")
-        return real(name)
+        return read_csv(str(rd.input_path(name)))
 
-    monkeypatch.setattr(xc, "input_signal", failing)
+    monkeypatch.setattr(xc, "input_signal", inputs)
+    monkeypatch.setattr(xc, "reference_result", lambda fmu, name, given: read_csv(str(rd.reference_path(name))))
     capsys.readouterr()
     assert cli.main(["export-cross-check", str(root)]) == 1
-    err = capsys.readouterr().err
-    assert err == "ftmanip export-cross-check: simulated failure while recording the controller's inputs\n"
+    captured = capsys.readouterr()
+    assert captured.out.startswith("Manipulator3DOF: Manipulator3DOF.fmu ")  # the first model was complete
+    assert captured.err == "ftmanip export-cross-check: simulated failure while recording the controller's inputs\n"
     after = {p.relative_to(root): p.read_bytes() for p in root.rglob("*") if p.is_file()}
     assert after == before
     assert sorted(os.listdir(xc.tool_dir(root).parent)) == [__version__]

@@ -196,9 +196,18 @@ def opt_text(exp: Experiment) -> str:
 
 
 # ------------------------------------------------------------------------------ the signals
-def input_signal(name: str) -> np.ndarray | None:
+def input_signal(name: str, recordings: dict | None = None) -> np.ndarray | None:
     """The input table of ``name``'s experiment (None for an FMU without inputs): recorded from the
-    closed loop of ``exp.source``, or zero at the start and the end."""
+    closed loop of its ``source``, or zero at the start and the end.
+
+    Parameters
+    ----------
+    name : str
+        An FMU of :data:`EXPERIMENTS`.
+    recordings : dict, optional
+        Closed-loop runs by (system, stop time), filled and reused: one export records each loop
+        once (the corrected one feeds the plant and the finite-time controller).
+    """
     exp = EXPERIMENTS[name]
     if not exp.inputs:
         return None
@@ -209,7 +218,13 @@ def input_signal(name: str) -> np.ndarray | None:
         return table
     from . import reference, systems
 
-    rec = reference.simulate(systems.get(exp.source), stop_time=exp.stop, output_interval=exp.input_interval)
+    system = systems.get(exp.source)
+    recordings = {} if recordings is None else recordings
+    key = (exp.source, exp.stop)
+    if key not in recordings:  # every step; each FMU takes the rows it needs
+        recordings[key] = reference.simulate(system, stop_time=exp.stop, output_interval=system.step)
+    every = round(exp.input_interval / system.step)
+    rec = recordings[key][::every]
     table = np.zeros(len(rec), dtype=dtype)
     # k h as recorded; rounded, a grid time is always written as its short literal (0.3)
     table["time"] = np.round(rec["time"], 12)
@@ -296,7 +311,7 @@ def readme_text(name: str, md) -> str:
             f"--output-file {name}_out.csv\n")
 
 
-def _write_model(folder: Path, name: str, fmu: Path):
+def _write_model(folder: Path, name: str, fmu: Path, recordings: dict):
     from fmpy import read_model_description
 
     from .files import atomic_path
@@ -306,7 +321,7 @@ def _write_model(folder: Path, name: str, fmu: Path):
         shutil.copyfile(fmu, tmp)
     with atomic_path(folder / f"{name}_ref.opt") as tmp:
         tmp.write_text(opt_text(EXPERIMENTS[name]))
-    inputs = input_signal(name)
+    inputs = input_signal(name, recordings)
     if inputs is not None:
         write_csv(folder / f"{name}_in.csv", inputs)
         inputs = read_csv(folder / f"{name}_in.csv")  # the reference sees what an importer reads
@@ -359,10 +374,11 @@ def export(root, progress=None) -> Path:
 
     dest = check_destination(root)
     list(build_fmus())  # stale FMUs are rebuilt: the export is of the checkout as it is
+    recordings = {}
     with atomic_dir(dest) as tmp:
         for name in EXPERIMENTS:
             folder = tmp / name
-            _write_model(folder, name, fmu_path(name))
+            _write_model(folder, name, fmu_path(name), recordings)
             problems = check_model_dir(folder)
             if problems:
                 raise ValueError(f"{name}: the exported folder breaks the cross-check rules: {problems[0]}")

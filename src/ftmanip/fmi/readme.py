@@ -75,13 +75,14 @@ def input_path(name: str) -> Path:
     return FMU_DIR / name / f"{name}_in.csv"
 
 
-def write_references(name: str, fmu) -> list[Path]:
+def write_references(name: str, fmu, recordings: dict | None = None) -> list[Path]:
     """Rewrite the committed input (if any) and reference CSVs of ``name`` from ``fmu``; the
-    reference is simulated from the input file as written, as the export does."""
+    reference is simulated from the input file as written, as the export does (``recordings``:
+    see ``ftmanip.crosscheck.input_signal``)."""
     from ftmanip import crosscheck as xc
 
     written = []
-    inputs = xc.input_signal(name)
+    inputs = xc.input_signal(name, recordings)
     if inputs is not None:
         xc.write_csv(input_path(name), inputs)
         inputs = xc.read_csv(input_path(name))
@@ -102,6 +103,7 @@ def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     list(build_fmus())
     stale = []
+    recordings = {}
     for name in FMU_NAMES:
         table = variable_table(fmu_path(name))
         readme = readme_path(name)
@@ -111,7 +113,7 @@ def main(argv=None) -> int:
         elif write_table(readme, table):
             print(f"updated {readme}")
         if "--references" in argv:
-            for path in write_references(name, fmu_path(name)):
+            for path in write_references(name, fmu_path(name), recordings):
                 print(f"wrote {path}")
     for s in stale:
         print(f"stale variable table: {s} (run python -m ftmanip.fmi.readme)")
