@@ -121,7 +121,8 @@ EXPERIMENTS = {
         "1 MB; these signals are smooth, so linear interpolation changes little), stepped at the design step "
         "0.1 ms.  The FMU runs with its default parameters (the rules set none): t_switch = 4.2 s as in the "
         "paper, so this 1 s is the start-up law (16) with saturation and both observers; the law (11)-(12) "
-        "is in ClosedLoop's experiment (a longer run here would double the test's time).  Reference: the "
+        "is in ClosedLoop's experiment (1 s like the other components: past 4.2 s the input file would need "
+        "a coarser grid).  Reference: the "
         "command and the observers' estimates (v_hat, taud_hat of the paper's Figs. 3 and 4), 9 variables."),
     "ComputedTorqueController": Experiment(
         1.0, 1e-4, (*_vec("u"), *_vec("x_hat"), *_vec("v_hat")), "baseline", _CTRL_IN, 1e-3,
