@@ -10,7 +10,8 @@ generates it::
 
 Block names: ``study NAME`` (a table of ftmanip.studies), ``summary`` (the convergence line of
 ``ftmanip run``), ``sweep SPEC`` (the tables of a robustness study, ftmanip.sweep.markdown),
-``bench SCRIPT ARGS`` (what ``python benchmarks/SCRIPT ARGS`` prints: timings, machine-dependent,
+``crosscheck`` (the experiments of ``ftmanip export-cross-check`` and the committed references'
+sizes), ``bench SCRIPT ARGS`` (what ``python benchmarks/SCRIPT ARGS`` prints: timings, machine-dependent,
 so regenerated but never checked).
 ``ftmanip docs --check`` regenerates and compares instead of writing; the tests check every fast
 block (under a minute each, ftmanip.studies.STUDIES) this way, so a table that drifts from the
@@ -62,7 +63,7 @@ def is_fast(name: str) -> bool:
     kind, _, arg = name.partition(" ")
     if kind == "study":
         return arg in STUDIES and STUDIES[arg][1]
-    return kind == "summary"
+    return kind in ("summary", "crosscheck")
 
 
 def generate(name: str, root: Path) -> str:
@@ -83,6 +84,10 @@ def generate(name: str, root: Path) -> str:
         from . import sweep
 
         return sweep.markdown(root / arg)
+    if kind == "crosscheck":
+        from .crosscheck import markdown
+
+        return markdown(root)
     if kind == "bench":
         script, *args = shlex.split(arg)
         path = root / "benchmarks" / script
@@ -93,7 +98,7 @@ def generate(name: str, root: Path) -> str:
             raise ValueError(f"generated block {name!r}: {script} failed: "
                              f"{(p.stderr.strip().splitlines() or ['no output'])[-1]}")
         return p.stdout.strip()
-    raise ValueError(f"generated block {name!r}: unknown kind {kind!r} (allowed: study, summary, sweep, bench)")
+    raise ValueError(f"generated block {name!r}: unknown kind {kind!r} (allowed: study, summary, sweep, bench, crosscheck)")
 
 
 def regenerate(root: Path, only=None, fast: bool = False, check: bool = False, log=print) -> list[Finding]:
