@@ -223,19 +223,21 @@ class FiniteTimeController:
             # interval's mean to O(h^2), not its start value (O(h)).  Prediction with a = a_d
             # (tracking), the reference's jerk from the last two samples, the disturbance
             # estimate (centred at t_k - h/2) led by h along its filter's rate.
+            # with jd = (a_d - a_d,prev) / h and hm = h / 2 the prediction's terms in a_d cancel in
+            # e_x and e_v: e_x + hm e_v, e_v - hm^2 jd / 2, a_d + hm jd
             hm = 0.5 * hp
             adp = self.ad_prev
-            jd = [(ad[j] - adp[j]) / hp for j in range(3)]
-            xm = [x[j] + hm * (vh[j] + 0.5 * hm * ad[j]) for j in range(3)]
-            vm = [vh[j] + hm * ad[j] for j in range(3)]
-            exl = [xm[j] - (xd[j] + hm * (vd[j] + 0.5 * hm * ad[j])) for j in range(3)]
-            evl = [vm[j] - (vd[j] + hm * (ad[j] + 0.5 * hm * jd[j])) for j in range(3)]
-            adl = [ad[j] + hm * jd[j] for j in range(3)]
-            _, (n22, n23, n33), pl, _, (h2, h3) = model.at(xm[2], vm[1], vm[2])
+            d0, d1, d2 = ad[0] - adp[0], ad[1] - adp[1], ad[2] - adp[2]
+            qm = 0.25 * hm
+            exl = [ex[0] + hm * ev[0], ex[1] + hm * ev[1], ex[2] + hm * ev[2]]
+            evl = [ev[0] - qm * d0, ev[1] - qm * d1, ev[2] - qm * d2]
+            adl = [ad[0] + 0.5 * d0, ad[1] + 0.5 * d1, ad[2] + 0.5 * d2]
+            _, (n22, n23, n33), pl, _, (h2, h3) = model.at(x[2] + hm * (vh[2] + 0.5 * hm * ad[2]),
+                                                           vh[1] + hm * ad[1], vh[2] + hm * ad[2])
             l11, l22, l23, l33 = pl
             fl = [-l11 * model.weight, -(l22 * h2 + l23 * h3), -(l23 * h2 + l33 * h3)]
             tf, rf = self.taud_f, self.taud_r
-            td = [tf[j] + hp * rf[j] for j in range(3)]
+            td = [tf[0] + hp * rf[0], tf[1] + hp * rf[1], tf[2] + hp * rf[2]]
         else:
             l11, l22, l23, l33 = p
             exl, evl, adl, fl, n22, n23, n33 = ex, ev, ad, f, m22, m23, m33
