@@ -30,6 +30,8 @@
 #define _GNU_SOURCE
 #include <ctype.h>
 #include <dlfcn.h>
+#include <elf.h>
+#include <link.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -97,6 +99,7 @@ typedef struct {
 } Shim;
 
 static void* lib = NULL;
+#define REAL_LIB "pythonfmu-export.so"
 
 /* Workaround for a pythonfmu 0.7.0 bug at process exit: its global std::shared_ptr<PyState> is
    destroyed by a C++ static destructor (run by exit()), and later the library destructor
@@ -204,6 +207,78 @@ static void forget_stale_modules(void)
     release(g);
 }
 
+/* One pythonfmu library per process, whatever the number of our FMUs loaded and unloaded.  glibc
+   never unmaps pythonfmu-export.so once loaded: it defines STB_GNU_UNIQUE symbols (C++ inline
+   statics), which make it NODELETE, and libstdc++ binds to its copies of libstdc++ templates.  So
+   every load of a freshly unpacked FMU (fmpy's simulate_fmu unpacks each run into a new folder)
+   used to leave a copy mapped, about 300 KiB each.  A loaded copy of the very same binary (the
+   same GNU build id) is reused instead; the first loader owns it, keeps itself mapped for the exit
+   handler (one copy of this shim) and is the only one to register that handler. */
+static int build_id(const unsigned char* notes, size_t len, const unsigned char** id)
+{
+    size_t k = 0;
+    while (k + 12 <= len) {
+        unsigned namesz, descsz, type;
+        memcpy(&namesz, notes + k, 4); memcpy(&descsz, notes + k + 4, 4); memcpy(&type, notes + k + 8, 4);
+        size_t name = k + 12, desc = name + ((namesz + 3u) & ~3u), next = desc + ((descsz + 3u) & ~3u);
+        if (next > len) break;
+        if (type == NT_GNU_BUILD_ID && namesz == 4 && memcmp(notes + name, "GNU", 4) == 0 && descsz > 0
+            && descsz <= 64) {
+            *id = notes + desc;
+            return (int)descsz;
+        }
+        k = next;
+    }
+    return 0;
+}
+
+/* The GNU build id of the ELF file at path (0 if none or unreadable). */
+static int file_build_id(const char* path, unsigned char out[64])
+{
+    unsigned char head[8192];
+    FILE* f = fopen(path, "rb");
+    if (!f) return 0;
+    size_t got = fread(head, 1, sizeof head, f);
+    fclose(f);
+    const ElfW(Ehdr)* eh = (const ElfW(Ehdr)*)head;
+    if (got < sizeof *eh || memcmp(eh->e_ident, ELFMAG, SELFMAG) != 0 || eh->e_phentsize != sizeof(ElfW(Phdr)))
+        return 0;
+    for (int i = 0; i < eh->e_phnum; i++) {
+        size_t at = eh->e_phoff + (size_t)i * sizeof(ElfW(Phdr));
+        if (at + sizeof(ElfW(Phdr)) > got) return 0;
+        const ElfW(Phdr)* ph = (const ElfW(Phdr)*)(head + at);
+        const unsigned char* id;
+        int n;
+        if (ph->p_type == PT_NOTE && ph->p_offset + ph->p_filesz <= got
+            && (n = build_id(head + ph->p_offset, ph->p_filesz, &id)) > 0) {
+            memcpy(out, id, (size_t)n);
+            return n;
+        }
+    }
+    return 0;
+}
+
+struct loaded_copy { const unsigned char* id; int n; char name[4096]; };
+
+static int find_loaded_copy(struct dl_phdr_info* info, size_t size, void* data)
+{
+    (void)size;
+    struct loaded_copy* want = (struct loaded_copy*)data;
+    const char* base = info->dlpi_name ? strrchr(info->dlpi_name, '/') : NULL;
+    if (!base || strcmp(base + 1, REAL_LIB) != 0) return 0;
+    for (int i = 0; i < info->dlpi_phnum; i++) {
+        const ElfW(Phdr)* ph = &info->dlpi_phdr[i];
+        const unsigned char* id;
+        if (ph->p_type == PT_NOTE
+            && build_id((const unsigned char*)(info->dlpi_addr + ph->p_vaddr), ph->p_memsz, &id) == want->n
+            && memcmp(id, want->id, (size_t)want->n) == 0) {
+            snprintf(want->name, sizeof want->name, "%s", info->dlpi_name);
+            return 1;
+        }
+    }
+    return 0;
+}
+
 static void* sym(const char* name)
 {
     if (!lib) {
@@ -215,12 +290,18 @@ static void* sym(const char* name)
         path[sizeof(path) - 64] = 0;
         char* slash = strrchr(path, '/');
         if (slash) slash[1] = 0; else path[0] = 0;
-        strcat(path, "pythonfmu-export.so");
-        lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
-        if (!lib) return NULL;
-        /* keep this shim mapped until exit (the importer may dlclose it), so the handler stays valid */
-        dlopen(info.dli_fname, RTLD_NOW | RTLD_NOLOAD | RTLD_NODELETE);
-        atexit(finalize_at_exit);
+        strcat(path, REAL_LIB);
+        unsigned char id[64];
+        struct loaded_copy copy = {id, file_build_id(path, id), ""};
+        if (copy.n > 0 && dl_iterate_phdr(find_loaded_copy, &copy))
+            lib = dlopen(copy.name, RTLD_NOW | RTLD_NOLOAD);  /* by its name: its file may be gone */
+        if (!lib) {
+            lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
+            if (!lib) return NULL;
+            /* the owner stays mapped until exit (the importer may dlclose it): the handler stays valid */
+            dlopen(info.dli_fname, RTLD_NOW | RTLD_NOLOAD | RTLD_NODELETE);
+            atexit(finalize_at_exit);
+        }
     }
     return dlsym(lib, name);
 }
