@@ -1,6 +1,6 @@
 """Memory of loading and unloading our FMUs in one process, as a Python host does it.
 
-    python benchmarks/bench_load_unload.py [--loads 200] [--warmup 5] [--names Manipulator3DOF,...]
+    python benchmarks/bench_load_unload.py [--loads 200] [--warmup 8] [--names Manipulator3DOF,...]
 
 Each load is one ``fmpy.simulate_fmu`` (unpack into a new folder, load the binary, instantiate, a few
 steps, free the instance, dlclose the binary, delete the folder), done ``--loads`` times per FMU,
@@ -94,7 +94,7 @@ def child(paths, loads, warmup, stop_time) -> dict:
             "gc_objects": [o0, o1], "classes_gained": (c1 - c0).most_common(8)}
 
 
-def measure(paths, loads, warmup=5, stop_time=0.002, env=None) -> dict:
+def measure(paths, loads, warmup=8, stop_time=0.002, env=None) -> dict:
     """child() in a fresh interpreter (this one)."""
     args = [sys.executable, __file__, "--child", json.dumps([list(map(str, paths)), loads, warmup, stop_time])]
     r = subprocess.run(args, capture_output=True, text=True, timeout=3600, env=env)
@@ -106,7 +106,7 @@ def measure(paths, loads, warmup=5, stop_time=0.002, env=None) -> dict:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--loads", type=int, default=200, help="loads per FMU after the warm-up")
-    ap.add_argument("--warmup", type=int, default=5, help="loads per FMU before the first measurement")
+    ap.add_argument("--warmup", type=int, default=8, help="loads per FMU before the first measurement")
     ap.add_argument("--names", default=None, help="comma-separated FMU names (default: all of ours)")
     ap.add_argument("--stop-time", type=float, default=0.002)
     ap.add_argument("--child", help=argparse.SUPPRESS)

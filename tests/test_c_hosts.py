@@ -62,6 +62,21 @@ def test_no_usable_python_is_an_fmi_error_with_the_fix(built, tmp_path):
     assert f"FTMANIP_LIBPYTHON={tmp_path / 'libpython3.99.so.1.0'} cannot be loaded" in out, out
 
 
+def test_an_unusable_python_installation_is_an_fmi_error_naming_pythonhome(built, tmp_path):
+    """The shim starts the interpreter itself (Py_InitializeFromConfig), so a PYTHONHOME pointing
+    nowhere is fmi2Instantiate returning NULL with one line saying what to do, where pythonfmu's
+    Py_Initialize ended the host (abort, exit status 134)."""
+    home = tmp_path / "nonexistent"
+    r = subprocess.run([host("fmusim"), "--interface-type", "cs", "--stop-time", "0.01", str(fmu_path("Manipulator3DOF"))],
+                       env=dict(CLEAN, PYTHONHOME=str(home)), capture_output=True, text=True, timeout=120)
+    out = r.stdout + r.stderr
+    assert 0 < r.returncode < 128, out                            # fmusim's error exit: no signal, no abort
+    lines = [ln for ln in out.splitlines() if f"cannot start with PYTHONHOME={home} " in ln]
+    assert len(lines) == 1, out
+    assert "unset PYTHONHOME, or set it to the prefix of a Python installation" in lines[0], lines[0]
+    assert "Fatal Python error" not in out, out
+
+
 def test_a_python_host_keeps_its_own_interpreter(built):
     """In a Python process (fmpy) the FMU uses the interpreter that is there: after a run the process
     maps exactly the libpython it started with (or none, for a static interpreter), though another

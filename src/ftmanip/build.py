@@ -56,9 +56,10 @@ def fmu_is_current(name: str) -> bool:
 
 def build_fmus(force: bool = False):
     """Yield (path, built) for every FMU."""
-    from .fmi.build import build_fmu
+    from .fmi.build import build_fmu, require_pythonfmu
 
     _require_checkout()
+    require_pythonfmu()  # checked even when nothing is stale
     for name in FMU_NAMES:
         if force or not fmu_is_current(name):
             yield build_fmu(layout.fmu_dir() / name / f"{name}.py", layout.fmu_dir()), True

@@ -124,3 +124,62 @@ def ftmanip_guard_classes(namespace, expected, resources_dir):
 
             obj.__init__ = __init__
             obj._ftmanip_guarded = True
+
+
+# pythonfmu 0.7.0's findClass() (run at every instantiation) leaks: an extra Py_DECREF of the slave
+# module's dict, and a list of the MRO of every class the slave module's source binds.  Left so,
+# each FMU loaded and unloaded kept its whole Python side (its ftmanip and pythonfmu copies,
+# hundreds of KiB) for the life of the process.  The slave module binds only the stub below
+# under the slave's name (findClass then takes the real class of that name from the module), and
+# gives findClass the reference it drops.
+FTMANIP_FIND_CLASS_MODULE = "_ftmanip_find_class"
+
+
+def ftmanip_incref(obj):
+    """One reference to obj that nobody owns (findClass drops it).  ctypes, not a list that keeps
+    it: a list inside the module dict is a cycle the garbage collector can never free."""
+    try:
+        import ctypes
+        ctypes.pythonapi.Py_IncRef(ctypes.py_object(obj))
+    except Exception:  # noqa: BLE001  (no ctypes: keep the dict for good rather than free it early)
+        _ft_sys.modules.setdefault("_ftmanip_kept_dicts", type(_ft_sys)("_ftmanip_kept_dicts")).__dict__ \
+            .setdefault("kept", []).append(obj)
+
+
+def ftmanip_slave_name(module):
+    """The name findClass picks among the classes `from module import *` binds: the one with a class
+    named Fmi2Slave deepest in its MRO (the first of them), or None."""
+    names = getattr(module, "__all__", None) or [n for n in vars(module) if not n.startswith("_")]
+    best, depth = None, 0
+    for n in names:
+        obj = getattr(module, n, None)
+        if isinstance(obj, type):
+            for i, base in enumerate(obj.__mro__):
+                if i > depth and base.__name__ == "Fmi2Slave":
+                    best, depth = n, i
+    return best
+
+
+def ftmanip_find_class_stub():
+    """One class for the whole process that findClass takes for a slave (a base named Fmi2Slave).
+    Its metaclass answers findClass's two questions (``__mro__``, ``repr``) with objects made once,
+    so that each instantiation leaks the least pythonfmu's code allows (6 small blocks)."""
+    m = _ft_sys.modules.get(FTMANIP_FIND_CLASS_MODULE)
+    if m is None:
+        m = type(_ft_sys)(FTMANIP_FIND_CLASS_MODULE, "stand-in that pythonfmu's findClass inspects")
+
+        class Meta(type):
+            __mro__ = property(lambda cls: cls._ft_mro)  # only findClass reads these two
+
+            def __repr__(cls):
+                return cls._ft_repr
+
+        base = Meta("Fmi2Slave", (), {"__module__": FTMANIP_FIND_CLASS_MODULE})
+        slave = Meta("Slave", (base,), {"__module__": FTMANIP_FIND_CLASS_MODULE})
+        for c in (base, slave):
+            c._ft_repr = f"<class '{FTMANIP_FIND_CLASS_MODULE}.{type.__getattribute__(c, '__name__')}'>"
+        slave._ft_mro = (slave, base)
+        base._ft_mro = (base,)
+        m.Slave = slave
+        _ft_sys.modules[FTMANIP_FIND_CLASS_MODULE] = m
+    return m.Slave

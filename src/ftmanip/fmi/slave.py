@@ -97,6 +97,7 @@ class FtSlave(Fmi2Slave):
 
     VARIABLES: List[Any] = []
     FEEDTHROUGH: Dict[str, List[str]] = {}
+    _ft_native_contract = handover.NATIVE_CONTRACT  # what the status shim checks at instantiation
     INITIAL_DEPENDENCIES: Dict[str, List[str]] = {}
 
     _PHASE_NAMES = ("instantiated", "initialization", "stepping", "failed", "terminated")

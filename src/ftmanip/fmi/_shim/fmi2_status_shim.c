@@ -33,6 +33,7 @@
 #include <elf.h>
 #include <link.h>
 #include <math.h>
+#include <pthread.h>
 #include <stdarg.h>
 #include <stddef.h>
 #include <stdio.h>
@@ -40,33 +41,13 @@
 #include <string.h>
 #include <sys/stat.h>
 
-typedef void* fmi2Component;
-typedef void* fmi2ComponentEnvironment;
-typedef void* fmi2FMUstate;
-typedef unsigned int fmi2ValueReference;
-typedef double fmi2Real;
-typedef int fmi2Integer;
-typedef int fmi2Boolean;
-typedef char fmi2Char;
-typedef const fmi2Char* fmi2String;
-typedef char fmi2Byte;
-typedef enum { fmi2OK, fmi2Warning, fmi2Discard, fmi2Error, fmi2Fatal, fmi2Pending } fmi2Status;
-typedef enum { fmi2ModelExchange, fmi2CoSimulation } fmi2Type;
-typedef enum { fmi2DoStepStatus, fmi2PendingStatus, fmi2LastSuccessfulTime, fmi2Terminated } fmi2StatusKind;
+#include "fmi2Functions.h" /* the official FMI 2.0 headers (the build passes fmpy's c-code folder) */
 
-typedef void (*fmi2CallbackLogger)(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String, fmi2String, ...);
-typedef void* (*fmi2CallbackAllocateMemory)(size_t, size_t);
-typedef void (*fmi2CallbackFreeMemory)(void*);
-typedef void (*fmi2StepFinished)(fmi2ComponentEnvironment, fmi2Status);
-typedef struct {
-    fmi2CallbackLogger logger;
-    fmi2CallbackAllocateMemory allocateMemory;
-    fmi2CallbackFreeMemory freeMemory;
-    fmi2StepFinished stepFinished;
-    fmi2ComponentEnvironment componentEnvironment;
-} fmi2CallbackFunctions;
+#ifndef FTMANIP_NATIVE_CONTRACT
+#error "FTMANIP_NATIVE_CONTRACT (ftmanip.fmi.handover.NATIVE_CONTRACT) must be given by the build"
+#endif
 
-#define EXPORT __attribute__((visibility("default")))
+#define EXPORT __attribute__((visibility("default"))) /* not FMI: the header exports the FMI functions */
 
 typedef void PyObject; /* opaque: only functions of the stable C API are used */
 
@@ -108,13 +89,16 @@ static void* lib = NULL;
    destructor ("corrupted double-linked list", SIGABRT, exit status 134) in about one run in four of
    1000 instantiate/free cycles. Calling finalizePythonInterpreter() first, from an exit handler
    registered right after the library was loaded (exit handlers run last in, first out, so before
-   the library's static destructors), empties the pointer: both later steps become no-ops. With a
-   Python host the PyState destructor only joins its (finished) thread; otherwise it runs the
-   Py_Finalize that onLibraryUnload would have run. */
+   the library's static destructors), empties the pointer: both later steps become no-ops. Python
+   always runs before pythonfmu starts (a Python host, or start_python below), so the PyState
+   destructor only joins its (finished) thread; then the interpreter this shim started, if any,
+   ends (stop_python). */
+static void stop_python(void);
 static void finalize_at_exit(void)
 {
     void (*fin)(void) = lib ? (void (*)(void))dlsym(lib, "finalizePythonInterpreter") : NULL;
     if (fin) fin();
+    stop_python();
 }
 
 /* A Python runtime for hosts that have none (fmusim, the FMI Compliance Checker, OMSimulator,
@@ -130,19 +114,124 @@ static void finalize_at_exit(void)
 #define FTMANIP_MIN_PYTHON_MINOR 8
 static char python_error[1024];
 
+/* The interpreter this shim starts in a host without Python.  pythonfmu would call Py_Initialize,
+   which ends the process (abort) when the installation is unusable (PYTHONHOME pointing nowhere, a
+   stdlib missing); Py_InitializeFromConfig returns that as a status instead, so it becomes an FMI
+   error.  pythonfmu then finds Python initialised and leaves it alone.  As pythonfmu did, the
+   interpreter lives in a thread of its own, so that Py_FinalizeEx at exit runs in the thread that
+   initialised it whatever thread the host exits from. */
+typedef struct { int type; const char* func; const char* err_msg; int exitcode; } PyStatus_; /* 3.8 .. 3.13 */
+static struct {
+    pthread_t thread;
+    pthread_mutex_t mutex;
+    pthread_cond_t cond;
+    int state;          /* 0 starting, 1 running, 2 finalize requested, -1 failed */
+    char error[512];
+} owner = {.mutex = PTHREAD_MUTEX_INITIALIZER, .cond = PTHREAD_COND_INITIALIZER};
+
+static void owner_set(int state)
+{
+    pthread_mutex_lock(&owner.mutex);
+    owner.state = state;
+    pthread_cond_broadcast(&owner.cond);
+    pthread_mutex_unlock(&owner.mutex);
+}
+
+static void* owner_main(void* libpython)
+{
+    void (*init_config)(void*) = (void (*)(void*))dlsym(libpython, "PyConfig_InitPythonConfig");
+    void (*clear_config)(void*) = (void (*)(void*))dlsym(libpython, "PyConfig_Clear");
+    PyStatus_ (*init)(const void*) = (PyStatus_ (*)(const void*))dlsym(libpython, "Py_InitializeFromConfig");
+    int (*failed)(PyStatus_) = (int (*)(PyStatus_))dlsym(libpython, "PyStatus_Exception");
+    void* (*save)(void) = (void* (*)(void))dlsym(libpython, "PyEval_SaveThread");
+    void (*restore)(void*) = (void (*)(void*))dlsym(libpython, "PyEval_RestoreThread");
+    int (*finalize)(void) = (int (*)(void))dlsym(libpython, "Py_FinalizeEx");
+    if (!init_config || !clear_config || !init || !failed || !save || !restore || !finalize) {
+        snprintf(owner.error, sizeof owner.error, "its initialisation API (PyConfig) is missing");
+        owner_set(-1);
+        return NULL;
+    }
+    void* config = calloc(1, 16384); /* PyConfig is opaque here; it is under 1 KiB in 3.8 .. 3.13 */
+    if (!config) {
+        snprintf(owner.error, sizeof owner.error, "out of memory");
+        owner_set(-1);
+        return NULL;
+    }
+    init_config(config); /* what Py_Initialize uses: the environment (PYTHONHOME, PYTHONPATH, ...) */
+    PyStatus_ st = init(config);
+    clear_config(config);
+    free(config);
+    if (failed(st)) {
+        snprintf(owner.error, sizeof owner.error, "%s%s%s", st.func ? st.func : "", st.func ? ": " : "",
+                 st.err_msg ? st.err_msg : (st.type == 2 ? "it exited" : "unknown error"));
+        owner_set(-1);
+        return NULL;
+    }
+    void* tstate = save(); /* the GIL for whoever calls */
+    owner_set(1);
+    pthread_mutex_lock(&owner.mutex);
+    while (owner.state != 2) pthread_cond_wait(&owner.cond, &owner.mutex);
+    pthread_mutex_unlock(&owner.mutex);
+    restore(tstate);
+    finalize();
+    return NULL;
+}
+
+/* 1 if this shim started the interpreter and it runs. */
+static int start_python(void* libpython, const char* which)
+{
+    if (pthread_create(&owner.thread, NULL, owner_main, libpython) != 0) {
+        snprintf(python_error, sizeof python_error, "cannot start a thread for Python");
+        return 0;
+    }
+    pthread_mutex_lock(&owner.mutex);
+    while (owner.state == 0) pthread_cond_wait(&owner.cond, &owner.mutex);
+    int ok = owner.state == 1;
+    pthread_mutex_unlock(&owner.mutex);
+    if (ok) return 1;
+    pthread_join(owner.thread, NULL);
+    const char* home = getenv("PYTHONHOME");
+    if (home)
+        snprintf(python_error, sizeof python_error,
+                 "Python (%s) cannot start with PYTHONHOME=%s (%s): unset PYTHONHOME, or set it to the prefix "
+                 "of a Python installation (the folder holding lib/python3.N)", which, home, owner.error);
+    else
+        snprintf(python_error, sizeof python_error,
+                 "Python (%s) cannot start (%s): its installation is incomplete; repair it, or set "
+                 "FTMANIP_LIBPYTHON to another libpython", which, owner.error);
+    return 0;
+}
+
+/* At exit, after pythonfmu has let go: the interpreter this shim started ends in its thread. */
+static void stop_python(void)
+{
+    pthread_mutex_lock(&owner.mutex);
+    int running = owner.state == 1;
+    pthread_mutex_unlock(&owner.mutex);
+    if (!running) return;
+    owner_set(2);
+    pthread_join(owner.thread, NULL);
+}
+
 static int ensure_python(void)
 {
-    if (dlsym(RTLD_DEFAULT, "Py_IsInitialized")) return 1;
+    static int result = 0; /* 0 not yet, 1 usable, -1 not (python_error says why); decided once */
+    if (result) return result > 0;
+    int (*initialized)(void) = (int (*)(void))dlsym(RTLD_DEFAULT, "Py_IsInitialized");
+    if (initialized && initialized()) return (result = 1); /* a Python host, or one that started it */
     const char* env = getenv("FTMANIP_LIBPYTHON");
     const char* which = NULL;
     void* h = NULL;
     char name[64];
-    if (env && *env) {
+    if (initialized) {
+        h = RTLD_DEFAULT; /* a libpython is loaded, not started: start it */
+        which = "the libpython in the process";
+    } else if (env && *env) {
         which = env;
         h = dlopen(env, RTLD_NOW | RTLD_GLOBAL);
         if (!h) {
             snprintf(python_error, sizeof python_error, "FTMANIP_LIBPYTHON=%s cannot be loaded: %s", env, dlerror());
-            return 0;
+            return (result = -1), 0;
         }
     } else {
         if (FTMANIP_BUILT_LIBPYTHON[0]) h = dlopen(which = FTMANIP_BUILT_LIBPYTHON, RTLD_NOW | RTLD_GLOBAL);
@@ -156,7 +245,7 @@ static int ensure_python(void)
                      "one (e.g. apt install libpython3.11) or set FTMANIP_LIBPYTHON to its path",
                      FTMANIP_MIN_PYTHON_MINOR, FTMANIP_BUILT_LIBPYTHON, FTMANIP_BUILT_LIBPYTHON[0] ? ", " : "",
                      FTMANIP_MIN_PYTHON_MINOR);
-            return 0;
+            return (result = -1), 0;
         }
     }
     const char* (*version)(void) = (const char* (*)(void))dlsym(h, "Py_GetVersion");
@@ -166,22 +255,35 @@ static int ensure_python(void)
         snprintf(python_error, sizeof python_error,
                  "%s is Python %.20s: the FMU needs CPython >= 3.%d (set FTMANIP_LIBPYTHON to another)", which,
                  version ? version() : "of unknown version", FTMANIP_MIN_PYTHON_MINOR);
-        return 0;
+        return (result = -1), 0;
     }
-    return 1;
+    return (result = start_python(h, which) ? 1 : -1) > 0;
 }
 
 /* Several of our FMUs one after the other in one process: each FMU's Python modules (its slave
-   module, ftmanip, pythonfmu) stay in sys.modules after the host deletes its unpacked folder (fmpy's
+   module, ftmanip) stay in sys.modules after the host deletes its unpacked folder (fmpy's
    simulate_fmu does), and pythonfmu then re-reads the slave module from a file that is gone.  Before
    an instantiation in a process whose Python already runs, drop the entries of those modules whose
-   files no longer exist, so this FMU imports its own copies.  Live instances keep the module
-   objects they hold.  One expression, so nothing is left in __main__. */
+   files no longer exist, so this FMU imports its own copies; also the resources folders that
+   pythonfmu put on sys.path and that are gone, and the import finders of folders that are gone
+   (each keeps its folder's listing): nothing is left of a gone FMU.  pythonfmu's modules stay:
+   they import nothing later, and a copy per load would stay pinned in typing's caches (its enums
+   in Optional[...] annotations) for the next 128 loads.  The dropped modules (reference cycles)
+   are collected right away: left to the collector's schedule, a few FMUs' worth accumulated first
+   and raised the heap's high-water mark by about 12 MiB.  Live instances keep the module objects
+   they hold.  One expression, so nothing is left in __main__. */
 static const char* purge_stale_modules =
-    "(lambda sys, os: [sys.modules.pop(n, None) for n, m in list(sys.modules.items())"
-    " if (n.split('.')[0] in ('ftmanip', 'pythonfmu') or n.endswith('_ftimpl') or n == MODEL)"
-    " and getattr(m, '__file__', None) and not os.path.exists(m.__file__)])"
-    "(__import__('sys'), __import__('os'))";
+    "(lambda sys, os, gc, stale: ("
+    " [sys.modules.pop(n, None) and None for n in stale],"
+    " [sys.path.remove(p) for p in list(sys.path)"
+    "  if isinstance(p, str) and os.path.basename(p) == 'resources' and not os.path.isdir(p)],"
+    " [sys.path_importer_cache.pop(p, None) for p in list(sys.path_importer_cache)"
+    "  if isinstance(p, str) and not os.path.exists(p)],"
+    " stale and gc.collect()))"
+    "(__import__('sys'), __import__('os'), __import__('gc'),"
+    " [n for n, m in list(__import__('sys').modules.items())"
+    "  if (n.split('.')[0] == 'ftmanip' or n.endswith('_ftimpl') or n == MODEL)"
+    "  and getattr(m, '__file__', None) and not __import__('os').path.exists(m.__file__)])";
 
 static void forget_stale_modules(void)
 {
@@ -194,7 +296,7 @@ static void forget_stale_modules(void)
         || !info.dli_fname)
         return;
     const char* base = strrchr(info.dli_fname, '/');
-    char model[256], code[1024];
+    char model[256], code[2048];
     snprintf(model, sizeof model, "%s", base ? base + 1 : info.dli_fname);
     char* dot = strrchr(model, '.');
     if (dot) *dot = 0;
@@ -360,9 +462,12 @@ static struct {
     PyObject* (*ObjectStr)(PyObject*);
     const char* (*UnicodeAsUTF8)(PyObject*);
     PyObject* (*ErrOccurred)(void);
+    PyObject* (*ErrGetRaisedException)(void);            /* 3.12+; else ErrFetch (deprecated there) */
     void (*ErrFetch)(PyObject**, PyObject**, PyObject**);
     void (*ErrClear)(void);
-    PyObject* None;
+    PyObject* (*BuildValue)(const char*, ...);
+    PyObject* (*BoolFromLong)(long);
+    PyObject* None;                                      /* from public calls, not _Py_NoneStruct */
     PyObject* True;
     void* (*GILState_GetThisThreadState)(void);
     void* (*EvalSaveThread)(void);
@@ -371,13 +476,15 @@ static struct {
     PyObject* (*UnicodeFromString)(const char*);
 } py;
 static int py_state = 0; /* 0 unresolved, 1 available, -1 unavailable */
+static char py_missing[64];
 
-static int py_available(void)
+/* The Python C API, resolved at run time from the process (one binary for CPython 3.8 .. 3.13;
+   pythonfmu's library links no libpython either): public functions only. */
+static int py_resolve(void)
 {
     if (py_state) return py_state > 0;
-    const char* env = getenv("FTMANIP_FMI_FASTPATH");
-    if (env && strcmp(env, "0") == 0) return (py_state = -1), 0;
-#define PYSYM(field, name) if (!(*(void**)&py.field = dlsym(RTLD_DEFAULT, name))) return (py_state = -1), 0
+#define PYSYM(field, name) \
+    if (!(*(void**)&py.field = dlsym(RTLD_DEFAULT, name))) return snprintf(py_missing, sizeof py_missing, "%s", name), (py_state = -1), 0
     PYSYM(GILState_Ensure, "PyGILState_Ensure");
     PYSYM(GILState_Release, "PyGILState_Release");
     PYSYM(IncRef, "Py_IncRef");
@@ -402,18 +509,31 @@ static int py_available(void)
     PYSYM(ObjectStr, "PyObject_Str");
     PYSYM(UnicodeAsUTF8, "PyUnicode_AsUTF8");
     PYSYM(ErrOccurred, "PyErr_Occurred");
-    PYSYM(ErrFetch, "PyErr_Fetch");
     PYSYM(ErrClear, "PyErr_Clear");
-    PYSYM(None, "_Py_NoneStruct");
     PYSYM(GILState_GetThisThreadState, "PyGILState_GetThisThreadState");
     PYSYM(EvalSaveThread, "PyEval_SaveThread");
-    PYSYM(True, "_Py_TrueStruct");
     PYSYM(ListSetItem, "PyList_SetItem");
     PYSYM(ObjectSetAttr, "PyObject_SetAttr");
     PYSYM(UnicodeFromString, "PyUnicode_FromString");
+    PYSYM(BuildValue, "Py_BuildValue");
+    PYSYM(BoolFromLong, "PyBool_FromLong");
+    *(void**)&py.ErrGetRaisedException = dlsym(RTLD_DEFAULT, "PyErr_GetRaisedException");
+    if (!py.ErrGetRaisedException) PYSYM(ErrFetch, "PyErr_Fetch");
 #undef PYSYM
+    /* None and True, kept for good (they are never freed): the public way to the same objects */
+    int g = py.GILState_Ensure();
+    py.None = py.BuildValue("");
+    py.True = py.BoolFromLong(1);
+    py.GILState_Release(g);
+    if (!py.None || !py.True) return snprintf(py_missing, sizeof py_missing, "None or True"), (py_state = -1), 0;
     py_state = 1;
     return 1;
+}
+
+static int fast_enabled(void)
+{
+    const char* env = getenv("FTMANIP_FMI_FASTPATH");
+    return !(env && strcmp(env, "0") == 0);
 }
 
 /* The GIL for a fast-path call.  A host thread that Python does not know (a non-Python host)
@@ -447,18 +567,35 @@ static void fast_drop(Shim* s)
     s->direct_len = s->set_len = 0;
 }
 
-/* Take the slave that ftmanip.fmi.slave created during the real fmi2Instantiate / fmi2Reset. */
-static void fast_attach(Shim* s)
+/* Take the slave that ftmanip.fmi.slave created during the real fmi2Instantiate / fmi2Reset, check
+   that it keeps the same native contract as this binary (ftmanip.fmi.handover: the names and
+   meanings the fast path relies on), and unless FTMANIP_FMI_FASTPATH=0 keep what the fast path
+   calls.  0, with why, if the slave cannot be checked or keeps another contract. */
+static int fast_attach(Shim* s, char* why, size_t nwhy)
 {
     fast_drop(s);
-    if (!py_available()) return;
+    if (!py_resolve()) return snprintf(why, nwhy, "the Python C API in this process lacks %s", py_missing), 0;
     int g = py.GILState_Ensure();
-    PyObject *mod = py.ImportModule("ftmanip.fmi.slave"), *take = NULL, *slave = NULL, *name = NULL;
+    PyObject *mod = py.ImportModule("ftmanip.fmi.slave"), *take = NULL, *slave = NULL, *name = NULL, *contract = NULL;
     if (mod) take = py.GetAttrString(mod, "_ft_take_pending");
     if (take) slave = py.CallFunctionObjArgs(take, NULL);
     if (slave) name = py.GetAttrString(slave, "instance_name");
     const char* n = name ? py.UnicodeAsUTF8(name) : NULL;
+    long version = -1;
     if (n && strcmp(n, s->name) == 0) {
+        contract = py.GetAttrString(slave, "_ft_native_contract");
+        version = contract ? py.LongAsLong(contract) : -1;
+    }
+    if (py.ErrOccurred()) py.ErrClear();
+    int ok = version == FTMANIP_NATIVE_CONTRACT;
+    if (!ok && version < 0)
+        snprintf(why, nwhy, "the FMU's Python slave states no native contract (ftmanip.fmi.slave handed over none "
+                 "named %.200s): its ftmanip does not belong to this binary; rebuild the FMU (ftmanip build)", s->name);
+    else if (!ok)
+        snprintf(why, nwhy, "native contract mismatch: this FMU's binary keeps version %d, its Python slave "
+                 "version %ld (ftmanip.fmi.handover.NATIVE_CONTRACT); rebuild the FMU (ftmanip build)",
+                 FTMANIP_NATIVE_CONTRACT, version);
+    if (ok && fast_enabled()) {
         s->get_real = py.GetAttrString(slave, "get_real");
         s->set_real = py.GetAttrString(slave, "set_real");
         s->do_step = py.GetAttrString(slave, "do_step");
@@ -481,10 +618,10 @@ static void fast_attach(Shim* s)
             py.IncRef(slave);
         }
         if (ft) py.DecRef(ft);
+        if (py.ErrOccurred()) py.ErrClear();
     }
-    if (py.ErrOccurred()) py.ErrClear();
-    PyObject* objs[] = {name, slave, take, mod};
-    for (int i = 0; i < 4; i++) if (objs[i]) py.DecRef(objs[i]);
+    PyObject* objs[] = {contract, name, slave, take, mod};
+    for (int i = 0; i < 5; i++) if (objs[i]) py.DecRef(objs[i]);
     int complete = s->get_real && s->set_real && s->do_step && s->queue;
     py.GILState_Release(g);
     if (!complete) {
@@ -498,6 +635,7 @@ static void fast_attach(Shim* s)
         for (int i = 0; i < 10; i++) if (o[i]) py.DecRef(o[i]);
         py.GILState_Release(g);
     }
+    return ok;
 }
 
 /* Forward the messages the call queued (what pythonfmu does at the end of every call). */
@@ -527,7 +665,8 @@ static void fast_flush(Shim* s)
 static void fast_exception(Shim* s, const char* call)
 {
     PyObject *type = NULL, *value = NULL, *tb = NULL;
-    py.ErrFetch(&type, &value, &tb);
+    if (py.ErrGetRaisedException) value = py.ErrGetRaisedException();
+    else py.ErrFetch(&type, &value, &tb);
     PyObject* str = value ? py.ObjectStr(value) : NULL;
     const char* text = str ? py.UnicodeAsUTF8(str) : NULL;
     char buf[1024];
@@ -694,12 +833,12 @@ static fmi2Status fast_do_step(Shim* s, fmi2Real t, fmi2Real h)
 #define LIVE(c) ((c) && ((Shim*)(c))->magic == SHIM_LIVE)
 #define CALL(name, c, ...)                                                        \
     do {                                                                          \
-        static void* f_ = NULL;                                                   \
+        static name##TYPE* f_ = NULL;                                             \
         if (!LIVE(c)) return fmi2Error;                                           \
-        if (!f_) f_ = sym(#name);                                                 \
+        if (!f_) f_ = (name##TYPE*)sym(#name);                                    \
         if (!f_) return fmi2Fatal;                                                \
         BEGIN(c);                                                                 \
-        fmi2Status st_ = ((fmi2Status(*)())f_)(REAL(c), ##__VA_ARGS__);           \
+        fmi2Status st_ = f_(REAL(c), ##__VA_ARGS__);                              \
         return merge((Shim*)(c), st_);                                            \
     } while (0)
 
@@ -749,16 +888,14 @@ static int resource_folder_ok(const char* uri, char* why, size_t n)
     return 1;
 }
 
-EXPORT const char* fmi2GetTypesPlatform(void) { return "default"; }
-EXPORT const char* fmi2GetVersion(void) { return "2.0"; }
+const char* fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
+const char* fmi2GetVersion(void) { return fmi2Version; }
 
-EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
+fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
                                      fmi2String fmuResourceLocation, const fmi2CallbackFunctions* functions,
                                      fmi2Boolean visible, fmi2Boolean loggingOn)
 {
-    typedef fmi2Component (*F)(fmi2String, fmi2Type, fmi2String, fmi2String, const fmi2CallbackFunctions*,
-                               fmi2Boolean, fmi2Boolean);
-    F f = (F)sym("fmi2Instantiate");
+    fmi2InstantiateTYPE* f = (fmi2InstantiateTYPE*)sym("fmi2Instantiate");
     if (f) forget_stale_modules();
     char why[1024];
     if (!f) {
@@ -781,28 +918,31 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, 
     s->user_logging = loggingOn ? 1 : 0;
     s->name = strdup(instanceName ? instanceName : "");
     s->real = f(instanceName, fmuType, fmuGUID, fmuResourceLocation, &s->mine, visible, 1);
+    if (s->real && s->name && !fast_attach(s, why, sizeof why)) {
+        log_plain(functions, instanceName, fmi2Error, why);
+        ((fmi2FreeInstanceTYPE*)sym("fmi2FreeInstance"))(s->real);
+        s->real = NULL;
+    }
     if (!s->real || !s->name) {
         free(s->name);
         free(s);
         return NULL;
     }
-    fast_attach(s);
     return s;
 }
 
-EXPORT void fmi2FreeInstance(fmi2Component c)
+void fmi2FreeInstance(fmi2Component c)
 {
     if (!LIVE(c)) return;
     ((Shim*)c)->magic = 0;
-    typedef void (*F)(fmi2Component);
-    F f = (F)sym("fmi2FreeInstance");
+    fmi2FreeInstanceTYPE* f = (fmi2FreeInstanceTYPE*)sym("fmi2FreeInstance");
     fast_drop((Shim*)c);
     if (f) f(REAL(c));
     free(((Shim*)c)->name);
     free(c);
 }
 
-EXPORT fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t n, const fmi2String cats[])
+fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t n, const fmi2String cats[])
 {
     (void)n; (void)cats;
     if (!LIVE(c)) return fmi2Error;
@@ -810,73 +950,74 @@ EXPORT fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, si
     return fmi2OK; /* the real library keeps logging on with no category filter */
 }
 
-EXPORT fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tolDef, fmi2Real tol, fmi2Real start,
+fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tolDef, fmi2Real tol, fmi2Real start,
                                       fmi2Boolean stopDef, fmi2Real stop)
 { CALL(fmi2SetupExperiment, c, tolDef, tol, start, stopDef, stop); }
-EXPORT fmi2Status fmi2EnterInitializationMode(fmi2Component c) { CALL(fmi2EnterInitializationMode, c); }
-EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component c) { CALL(fmi2ExitInitializationMode, c); }
-EXPORT fmi2Status fmi2Terminate(fmi2Component c) { CALL(fmi2Terminate, c); }
-EXPORT fmi2Status fmi2Reset(fmi2Component c)
+fmi2Status fmi2EnterInitializationMode(fmi2Component c) { CALL(fmi2EnterInitializationMode, c); }
+fmi2Status fmi2ExitInitializationMode(fmi2Component c) { CALL(fmi2ExitInitializationMode, c); }
+fmi2Status fmi2Terminate(fmi2Component c) { CALL(fmi2Terminate, c); }
+fmi2Status fmi2Reset(fmi2Component c)
 {
     /* pythonfmu's reset creates a new Python slave: hand the fast path the new one */
-    static void* f_ = NULL;
+    static fmi2ResetTYPE* f_ = NULL;
     if (!LIVE(c)) return fmi2Error;
-    if (!f_) f_ = sym("fmi2Reset");
+    if (!f_) f_ = (fmi2ResetTYPE*)sym("fmi2Reset");
     if (!f_) return fmi2Fatal;
     fast_drop((Shim*)c);
     ((Shim*)c)->stepped = ((Shim*)c)->terminated = 0;
     BEGIN(c);
-    fmi2Status st = merge((Shim*)c, ((fmi2Status(*)(fmi2Component))f_)(REAL(c)));
-    if (st < fmi2Error) fast_attach((Shim*)c);
+    fmi2Status st = merge((Shim*)c, f_(REAL(c)));
+    char why[512];
+    if (st < fmi2Error) fast_attach((Shim*)c, why, sizeof why); /* the same class as at instantiation */
     return st;
 }
 
-EXPORT fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real v[])
+fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real v[])
 {
     if (!LIVE(c)) return fmi2Error;
     if (((Shim*)c)->get_real) return fast_get_real((Shim*)c, vr, n, v);
     CALL(fmi2GetReal, c, vr, n, v);
 }
-EXPORT fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Integer v[]) { CALL(fmi2GetInteger, c, vr, n, v); }
-EXPORT fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Boolean v[]) { CALL(fmi2GetBoolean, c, vr, n, v); }
-EXPORT fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2String v[]) { CALL(fmi2GetString, c, vr, n, v); }
-EXPORT fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Real v[])
+fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Integer v[]) { CALL(fmi2GetInteger, c, vr, n, v); }
+fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Boolean v[]) { CALL(fmi2GetBoolean, c, vr, n, v); }
+fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2String v[]) { CALL(fmi2GetString, c, vr, n, v); }
+fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Real v[])
 {
     if (!LIVE(c)) return fmi2Error;
     if (((Shim*)c)->set_real) return fast_set_real((Shim*)c, vr, n, v);
     CALL(fmi2SetReal, c, vr, n, v);
 }
-EXPORT fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer v[]) { CALL(fmi2SetInteger, c, vr, n, v); }
-EXPORT fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Boolean v[]) { CALL(fmi2SetBoolean, c, vr, n, v); }
-EXPORT fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2String v[]) { CALL(fmi2SetString, c, vr, n, v); }
+fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer v[]) { CALL(fmi2SetInteger, c, vr, n, v); }
+fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Boolean v[]) { CALL(fmi2SetBoolean, c, vr, n, v); }
+fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2String v[]) { CALL(fmi2SetString, c, vr, n, v); }
 
-EXPORT fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate* s) { CALL(fmi2GetFMUstate, c, s); }
-EXPORT fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s) { CALL(fmi2SetFMUstate, c, s); }
-EXPORT fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate* s) { CALL(fmi2FreeFMUstate, c, s); }
-EXPORT fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate s, size_t* n) { CALL(fmi2SerializedFMUstateSize, c, s, n); }
-EXPORT fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate s, fmi2Byte b[], size_t n) { CALL(fmi2SerializeFMUstate, c, s, b, n); }
-EXPORT fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte b[], size_t n, fmi2FMUstate* s) { CALL(fmi2DeSerializeFMUstate, c, b, n, s); }
+fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate* s) { CALL(fmi2GetFMUstate, c, s); }
+fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s) { CALL(fmi2SetFMUstate, c, s); }
+fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate* s) { CALL(fmi2FreeFMUstate, c, s); }
+fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate s, size_t* n) { CALL(fmi2SerializedFMUstateSize, c, s, n); }
+fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate s, fmi2Byte b[], size_t n) { CALL(fmi2SerializeFMUstate, c, s, b, n); }
+fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte b[], size_t n, fmi2FMUstate* s) { CALL(fmi2DeSerializeFMUstate, c, b, n, s); }
 
-EXPORT fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference u[], size_t nu,
+fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference u[], size_t nu,
                                                const fmi2ValueReference z[], size_t nz, const fmi2Real dv[], fmi2Real dz[])
 { CALL(fmi2GetDirectionalDerivative, c, u, nu, z, nz, dv, dz); }
-EXPORT fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                                               const fmi2Integer order[], const fmi2Real v[])
 { CALL(fmi2SetRealInputDerivatives, c, vr, n, order, v); }
-EXPORT fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                                                const fmi2Integer order[], fmi2Real v[])
 { CALL(fmi2GetRealOutputDerivatives, c, vr, n, order, v); }
 
-EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSetPrior)
+fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSetPrior)
 {
-    static void* f_ = NULL;
+    static fmi2DoStepTYPE* f_ = NULL;
     if (!LIVE(c)) return fmi2Error;
     Shim* s = (Shim*)c;
     if (s->do_step) return fast_do_step(s, t, h);
-    if (!f_) f_ = sym("fmi2DoStep");
+    if (!f_) f_ = (fmi2DoStepTYPE*)sym("fmi2DoStep");
     if (!f_) return fmi2Fatal;
     BEGIN(c);
-    fmi2Status raw = ((fmi2Status(*)(fmi2Component, fmi2Real, fmi2Real, fmi2Boolean))f_)(REAL(c), t, h, noSetPrior);
+    fmi2Status raw = f_(REAL(c), t, h, noSetPrior);
     if (raw == fmi2OK) {
         s->last_time = t + h;
         s->stepped = 1;
@@ -885,10 +1026,10 @@ EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolea
     }
     return merge(s, raw);
 }
-EXPORT fmi2Status fmi2CancelStep(fmi2Component c) { CALL(fmi2CancelStep, c); }
+fmi2Status fmi2CancelStep(fmi2Component c) { CALL(fmi2CancelStep, c); }
 
-EXPORT fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind k, fmi2Status* v) { CALL(fmi2GetStatus, c, k, v); }
-EXPORT fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind k, fmi2Real* v)
+fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind k, fmi2Status* v) { CALL(fmi2GetStatus, c, k, v); }
+fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind k, fmi2Real* v)
 {
     if (LIVE(c) && k == fmi2LastSuccessfulTime && v) {
         *v = ((Shim*)c)->stepped ? ((Shim*)c)->last_time : NAN; /* no successful step since instantiate or reset */
@@ -896,8 +1037,8 @@ EXPORT fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind k, fmi
     }
     CALL(fmi2GetRealStatus, c, k, v);
 }
-EXPORT fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind k, fmi2Integer* v) { CALL(fmi2GetIntegerStatus, c, k, v); }
-EXPORT fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind k, fmi2Boolean* v)
+fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind k, fmi2Integer* v) { CALL(fmi2GetIntegerStatus, c, k, v); }
+fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind k, fmi2Boolean* v)
 {
     if (LIVE(c) && k == fmi2Terminated && v) {
         *v = ((Shim*)c)->terminated;
@@ -905,4 +1046,4 @@ EXPORT fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind k, 
     }
     CALL(fmi2GetBooleanStatus, c, k, v);
 }
-EXPORT fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind k, fmi2String* v) { CALL(fmi2GetStringStatus, c, k, v); }
+fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind k, fmi2String* v) { CALL(fmi2GetStringStatus, c, k, v); }

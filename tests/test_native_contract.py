@@ -1,0 +1,106 @@
+"""The native layer and what it stands on: the official FMI 2.0 headers, the one pythonfmu it was
+verified against, public CPython API only, and a versioned contract with the Python slave that the
+shim checks at every instantiation."""
+
+from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from ftmanip.build import FMU_DIR
+from ftmanip.fmi import build as fmi_build
+from ftmanip.fmi import handover
+
+ROOT = Path(__file__).resolve().parents[1]
+SOURCE = fmi_build.SHIM_SOURCE.read_text()
+
+
+def test_pythonfmu_is_pinned_to_the_version_the_shim_was_verified_against():
+    text = (ROOT / "pyproject.toml").read_text()
+    pins = re.findall(r'"pythonfmu==([^";]+)"', text)
+    assert pins == [fmi_build.PYTHONFMU_VERSION], pins
+
+
+def test_another_pythonfmu_fails_ftmanip_build_in_one_line(monkeypatch, capsys):
+    import pythonfmu
+
+    from ftmanip import cli
+
+    monkeypatch.setattr(pythonfmu, "__version__", "0.6.9")
+    assert cli.main(["build"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"ftmanip build: pythonfmu 0.6.9 is installed, but the FMUs' native code is verified against "
+                   f"pythonfmu {fmi_build.PYTHONFMU_VERSION} only: pip install pythonfmu=={fmi_build.PYTHONFMU_VERSION}"]
+
+
+def test_the_shim_compiles_cleanly_against_the_official_headers(tmp_path):
+    cc = shutil.which("gcc") or shutil.which("cc")
+    assert cc, "no C compiler"
+    assert '#include "fmi2Functions.h"' in SOURCE
+    # no FMI type of our own: they all come from the headers
+    assert not re.search(r"typedef[^;]*\bfmi2(Status|Component|Real|CallbackFunctions|Type|StatusKind)\b\s*;", SOURCE)
+    r = subprocess.run([cc, "-std=gnu11", "-O2", "-shared", "-fPIC", "-Wall", "-Wextra", "-Werror",
+                        f"-I{fmi_build.fmi2_headers()}", f"-DFTMANIP_NATIVE_CONTRACT={handover.NATIVE_CONTRACT}",
+                        "-o", str(tmp_path / "shim.so"), str(fmi_build.SHIM_SOURCE), "-ldl", "-pthread"],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    r = subprocess.run([cc, "-std=gnu11", "-fsyntax-only", f"-I{fmi_build.fmi2_headers()}", str(fmi_build.SHIM_SOURCE)],
+                       capture_output=True, text=True)
+    assert r.returncode != 0 and "FTMANIP_NATIVE_CONTRACT" in r.stderr  # the contract must come from the build
+
+
+def test_no_private_cpython_symbol_is_looked_up():
+    looked_up = re.findall(r'dlsym\([^,]+,\s*"([A-Za-z_0-9]+)"\)', SOURCE) + re.findall(r'PYSYM\(\w+,\s*"(\w+)"\)', SOURCE)
+    assert "PyErr_Fetch" in looked_up and "PyErr_GetRaisedException" in looked_up  # chosen at run time
+    private = [n for n in looked_up if n.startswith("_Py")]
+    assert looked_up and not private, private
+
+
+INSTANTIATE = r"""
+import shutil, sys, tempfile
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
+path = sys.argv[1]
+md = read_model_description(path)
+d = extract(path, tempfile.mkdtemp())
+lines = []
+cb = fmi2CallbackFunctions()
+cb.logger = fmi2CallbackLoggerTYPE(lambda env, name, status, cat, msg: lines.append(msg.decode().replace("%%", "%")))
+s = FMU2Slave(guid=md.guid, unzipDirectory=d, modelIdentifier=md.coSimulation.modelIdentifier, instanceName="c")
+try:
+    s.instantiate(callbacks=cb)
+    print("instantiated")
+except Exception as e:
+    print("refused:", type(e).__name__)
+for ln in lines:
+    print("LOG", ln)
+shutil.rmtree(d)
+"""
+
+
+def test_a_shim_keeping_another_contract_refuses_the_slave_in_one_line(tmp_path, monkeypatch):
+    monkeypatch.setattr(handover, "NATIVE_CONTRACT", handover.NATIVE_CONTRACT + 998)  # compiled into the shim only
+    fmu = fmi_build.build_fmu(FMU_DIR / "ReferenceTrajectory" / "ReferenceTrajectory.py", tmp_path)
+    r = subprocess.run([sys.executable, "-c", INSTANTIATE, str(fmu)], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    out = r.stdout.splitlines()
+    assert "refused: Exception" in out, r.stdout
+    log = [ln for ln in out if ln.startswith("LOG ")]
+    want = (f"LOG native contract mismatch: this FMU's binary keeps version {handover.NATIVE_CONTRACT}, "
+            f"its Python slave version {handover.NATIVE_CONTRACT - 998}")
+    assert len(log) == 1 and log[0].startswith(want), r.stdout
+    assert "rebuild the FMU (ftmanip build)" in log[0]
+
+
+@pytest.mark.parametrize("name", ["Manipulator3DOF"])
+def test_the_built_fmu_keeps_the_contract_of_its_slave(built, name):
+    from ftmanip.build import fmu_path
+
+    r = subprocess.run([sys.executable, "-c", INSTANTIATE, str(fmu_path(name))], capture_output=True, text=True,
+                       timeout=300)
+    assert r.returncode == 0 and "instantiated" in r.stdout.splitlines(), r.stdout + r.stderr
