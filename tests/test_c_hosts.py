@@ -77,6 +77,23 @@ def test_an_unusable_python_installation_is_an_fmi_error_naming_pythonhome(built
     assert "Fatal Python error" not in out, out
 
 
+def test_an_fmu_missing_pythonfmus_library_is_an_fmi_error(built, tmp_path):
+    """The shim has started Python (its thread runs the shim's code until exit) and then cannot load
+    pythonfmu's library: an error, and the host exits normally."""
+    import zipfile
+
+    broken = tmp_path / "Manipulator3DOF.fmu"
+    with zipfile.ZipFile(fmu_path("Manipulator3DOF")) as zin, zipfile.ZipFile(broken, "w") as zout:
+        for item in zin.infolist():
+            if not item.filename.endswith("/pythonfmu-export.so"):
+                zout.writestr(item, zin.read(item.filename))
+    r = subprocess.run([host("fmusim"), "--interface-type", "cs", "--stop-time", "0.01", str(broken)],
+                       env=CLEAN, capture_output=True, text=True, timeout=120)
+    out = r.stdout + r.stderr
+    assert 0 < r.returncode < 128, out
+    assert "cannot load pythonfmu-export.so next to the FMU binary" in out, out
+
+
 def test_a_python_host_keeps_its_own_interpreter(built):
     """In a Python process (fmpy) the FMU uses the interpreter that is there: after a run the process
     maps exactly the libpython it started with (or none, for a static interpreter), though another

@@ -177,6 +177,8 @@ static void* owner_main(void* libpython)
     return NULL;
 }
 
+static void stop_python(void);
+
 /* 1 if this shim started the interpreter and it runs. */
 static int start_python(void* libpython, const char* which)
 {
@@ -188,7 +190,15 @@ static int start_python(void* libpython, const char* which)
     while (owner.state == 0) pthread_cond_wait(&owner.cond, &owner.mutex);
     int ok = owner.state == 1;
     pthread_mutex_unlock(&owner.mutex);
-    if (ok) return 1;
+    if (ok) {
+        /* the thread runs this shim's code until exit: stay mapped, and end Python at exit even if
+           pythonfmu's library never loads (finalize_at_exit does it first when it does) */
+        Dl_info self;
+        if (dladdr((void*)&start_python, &self) && self.dli_fname)
+            dlopen(self.dli_fname, RTLD_NOW | RTLD_NOLOAD | RTLD_NODELETE);
+        atexit(stop_python);
+        return 1;
+    }
     pthread_join(owner.thread, NULL);
     const char* home = getenv("PYTHONHOME");
     if (home)
