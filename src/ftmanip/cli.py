@@ -340,7 +340,12 @@ def cmd_sweep(a):
     good = sum(bool(r.get("success")) for r in ok)
     print(f"wrote {a.output} ({len(rows)} samples: {len(ok)} ran, {len(rows) - len(ok)} failed; "
           f"{good} within the tolerance {spec.tolerance:g})")
-    print(sweep.summary(rows, spec.tolerance))
+    if len(spec.systems) == 1:
+        print(sweep.summary(rows, spec.tolerance))
+    else:
+        for p in spec.systems:
+            name = sweep.system_name(p)
+            print(f"\n{name}:\n" + sweep.summary([r for r in rows if r.get("system") == name], spec.tolerance))
 
 
 def cmd_validate(a):

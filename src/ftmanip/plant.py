@@ -92,11 +92,18 @@ class Plant:
 
     def _friction_substep(self) -> float:
         """A sub-step short enough for RK4 with friction: h lambda <= 1 (RK4 is stable up to 2.78)
-        for the stiffest friction mode, lambda = lambda_max(M^-1) max_j (f_v + f_c / v_s)."""
+        for the stiffest friction mode.  M is block diagonal, so the modes of joint 1 and of the
+        revolute pair are bounded apart: lambda = (f_v1 + f_c1 / v_s1) / m11 and
+        lambda_max(M_23^-1) max_{j=2,3} (f_vj + f_cj / v_sj).  (One bound for all three joints,
+        lambda_max(M^-1) max_j, took joint 1's guide friction with joint 3's small inertia, and
+        sub-steps some 100 times shorter than needed.)"""
         p = self.params
-        stiff = max(fv + fc / vs for fv, fc, vs in zip(p.friction_viscous, p.friction_coulomb, p.friction_velocity))
-        lam = max(self.model.lambda_max_inv_mass(math.pi * i / 360) for i in range(361))  # M depends on cos x3
-        return 1.0 / (lam * stiff)
+        stiff = [fv + fc / vs for fv, fc, vs in zip(p.friction_viscous, p.friction_coulomb, p.friction_velocity)]
+        lam1 = stiff[0] / self.model.m11
+        # M depends on cos x3; lambda_max_inv_mass is the block's when it exceeds 1/m11
+        lam_block = max(self.model.lambda_max_inv_mass(math.pi * i / 360) for i in range(361))
+        lam = max(lam1, lam_block * max(stiff[1], stiff[2]))
+        return 1.0 / lam if lam > 0.0 else self.params.max_step
 
     def friction(self, v):
         """The friction force or torque on each joint at velocity ``v`` (opposing it)."""

@@ -116,15 +116,18 @@ def plot_results(csv_or_result, out_dir, prefix: str = "", limits: dict | None =
             for name, (title, rows) in figures.items()]
 
 
-def plot_sweep(path, out_dir) -> list[Path]:
+def plot_sweep(path, out_dir, system: str | None = None, prefix: str = "", tolerance: float = 1e-2) -> list[Path]:
     """Figures of a sweep table (``ftmanip sweep``): the distribution of the tracking error
     (log10 of max |x - xd| on the window, failed samples apart), and the success map over the first
-    two factors (or the first factor against the error).  Returns the written paths."""
+    two factors (or the first factor against the error).  ``system``: only the rows of that system
+    (a sweep over several); ``prefix`` starts the file names.  Returns the written paths."""
     import pyarrow.parquet as pq
 
     t = pq.read_table(path)
     rows = t.to_pylist()
-    tol = 1e-2
+    if system is not None:
+        rows = [r for r in rows if r.get("system", system) == system]
+    tol = tolerance
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     factors = [c for c in t.column_names if c.startswith("factor: ")]
@@ -139,13 +142,13 @@ def plot_sweep(path, out_dir) -> list[Path]:
     ax.axvline(np.log10(tol), color="k", ls="--", lw=0.8, label=f"tolerance {tol:g}")
     ax.set_xlabel("log10 max |x - x_d| on the window")
     ax.set_ylabel("samples")
-    ax.set_title(f"{len(ok)} samples ran, {len(rows) - len(ok)} failed, "
+    ax.set_title(f"{system + ': ' if system else ''}{len(ok)} samples ran, {len(rows) - len(ok)} failed, "
                  f"{sum(bool(r['success']) for r in ok)} within the tolerance")
     ax.legend(fontsize="small")
     fig.tight_layout()
-    with atomic_path(out / "sweep_error_distribution.png") as tmp:
+    with atomic_path(out / f"{prefix}sweep_error_distribution.png") as tmp:
         fig.savefig(tmp, format="png")
-    written.append(out / "sweep_error_distribution.png")
+    written.append(out / f"{prefix}sweep_error_distribution.png")
 
     if factors:
         fig = Figure(figsize=(7, 5), dpi=DPI)
@@ -163,9 +166,9 @@ def plot_sweep(path, out_dir) -> list[Path]:
         if not fy:
             ax.set_yscale("log")
         ax.legend(fontsize="small")
-        ax.set_title("success map")
+        ax.set_title(f"{system + ': ' if system else ''}success map")
         fig.tight_layout()
-        with atomic_path(out / "sweep_success_map.png") as tmp:
+        with atomic_path(out / f"{prefix}sweep_success_map.png") as tmp:
             fig.savefig(tmp, format="png")
-        written.append(out / "sweep_success_map.png")
+        written.append(out / f"{prefix}sweep_success_map.png")
     return written

@@ -1,6 +1,7 @@
-"""The two scenarios: ``paper`` (Section V as printed) and ``corrected`` (the smallest set of
-documented changes that makes the paper's claims hold).  Each change names the erratum it answers
-(E1-E7 of docs/paper-reproduction.md)."""
+"""The scenarios: ``paper`` (Section V as printed), ``corrected`` (the smallest set of
+documented changes that makes the paper's claims hold) and ``robust`` (the corrected design with
+margins for the robustness claim: R1-R2, docs/robustness.md).  Each change names the erratum it
+answers (E1-E7 of docs/paper-reproduction.md)."""
 
 from __future__ import annotations
 
@@ -58,7 +59,33 @@ CORRECTED = Scenario(
     ),
 )
 
-SCENARIOS = {s.name: s for s in (PAPER, CORRECTED)}
+# The robust scenario: the corrected design with what its robustness studies (docs/robustness.md)
+# show it lacks, still within the paper's structure.  R1: E3 set the joint-1 limits to the nominal
+# arm's exact need, so any heavier arm, friction or a larger disturbance saturates joint 1; the
+# limits get a margin of about a third (300 N = 1.34 x 224 N, 220 N = 1.35 x 163 N), which covers
+# masses +20 %, or +10 % with a doubled disturbance and the FRICTION level of ftmanip.studies.
+# R2: beta0 >= ||tau_d|| and beta1 >= ||tau_d'|| of (2) for the disturbance up to twice Section
+# V's: (2 + 2 sin t) [1, 1, 1] + 0.2 x has ||tau_d|| <= sqrt(3) (4 + 0.2) = 7.3 and ||tau_d'|| <=
+# sqrt(3) (2 + 0.2 x 8) = 6.2 along the reference; 10 and 10.
+ROBUST_U_UPPER = 300.0
+ROBUST_U_LOWER = 220.0
+ROBUST_BETA = 10.0
+
+ROBUST = Scenario(
+    "robust",
+    controller=CORRECTED.controller.replace(u_upper=(ROBUST_U_UPPER,) + CORRECTED.controller.u_upper[1:],
+                                            u_lower=(ROBUST_U_LOWER,) + CORRECTED.controller.u_lower[1:],
+                                            beta0=ROBUST_BETA, beta1=ROBUST_BETA),
+    step=CORRECTED.step,
+    changes=CORRECTED.changes + (
+        ("R1", f"joint 1 limits with a margin: u_upper = {ROBUST_U_UPPER:g} N, u_lower = {ROBUST_U_LOWER:g} N "
+               f"(E3's {JOINT1_U_UPPER:g}/{JOINT1_U_LOWER:g} N are the nominal arm's exact need)"),
+        ("R2", f"beta0 = beta1 = {ROBUST_BETA:g}: the bounds of (2) for the disturbance up to twice Section V's "
+               f"(corrected: {CORRECTED.controller.beta0:g}, {CORRECTED.controller.beta1:g})"),
+    ),
+)
+
+SCENARIOS = {s.name: s for s in (PAPER, CORRECTED, ROBUST)}
 
 
 def get(name: str) -> Scenario:

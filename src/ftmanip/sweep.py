@@ -11,6 +11,8 @@ rerun with the same output skips the finished samples.
 The spec is a small TOML file::
 
     ssp = "ssp/Manipulator_corrected.ssp"   # default: the corrected system
+    # or: systems = ["ssp/Manipulator_corrected.ssp", "ssp/Manipulator_baseline.ssp"]: every sample
+    # runs on each system, with the same draws (one row per system and sample, column "system")
     samples = 50                            # random draws (per grid point); default 1
     seed = 1
     stop_time = 10.0                        # default: the SSP's
@@ -22,6 +24,10 @@ The spec is a small TOML file::
     variables = ["plant.m1", "plant.m2", "plant.m3"]   # one draw, applied to each
     uniform = [0.9, 1.1]                    # or normal = [mean, sd], or grid = [v1, v2, ...]
     relative = true                         # multiply the SSP's value (else: the value itself)
+    weights = [1.0, 1.0, 1.0]               # optional: variable i gets value x weights[i]
+
+``weights`` lets one factor (a "level") scale a vector of different sizes, e.g. friction levels
+of a linear guide (N) and of revolute joints (N.m) together.
 
 ``step`` as a variable is the communication step.  Grid factors span a cartesian product; the
 random factors are drawn ``samples`` times per grid point, from a generator seeded by the seed and
@@ -56,6 +62,7 @@ class Factor:
     kind: str
     values: tuple
     relative: bool = False
+    weights: tuple | None = None
 
 
 @dataclass(frozen=True)
@@ -68,13 +75,26 @@ class Spec:
     window: tuple | None = None
     tolerance: float = 1e-2
     text: str = field(default="", repr=False)
+    systems: tuple = ()   # the SSPs every sample runs on; () means (ssp,)
+
+    def __post_init__(self):
+        if not self.systems:
+            object.__setattr__(self, "systems", (self.ssp,))
 
     @property
     def digest(self) -> str:
-        """What identifies the sweep: everything but the number of draws (a rerun with more draws
-        extends the same sweep)."""
-        what = [str(self.ssp), [vars(f) for f in self.factors], self.seed, self.stop_time, self.window, self.tolerance]
+        """What identifies the sweep: everything but the number of draws and the list of systems
+        (a rerun with more draws, or another system, extends the same sweep: rows are keyed by
+        system and sample).  A single-system spec keeps the digest it had before ``systems``."""
+        factors = [{k: v for k, v in vars(f).items() if not (k == "weights" and v is None)} for f in self.factors]
+        what = [str(self.ssp) if len(self.systems) == 1 else "systems", factors, self.seed, self.stop_time,
+                self.window, self.tolerance]
         return hashlib.sha256(json.dumps(what, default=str).encode()).hexdigest()[:16]
+
+
+def system_name(ssp) -> str:
+    """The column value naming a system: the SSP's file stem (``Manipulator_corrected``)."""
+    return Path(ssp).stem
 
 
 def _toml(text: str) -> dict:
@@ -97,19 +117,25 @@ def load_spec(path, samples: int | None = None, stop_time: float | None = None, 
     except Exception as exc:  # tomllib.TOMLDecodeError
         raise ValueError(f"{path}: not valid TOML ({exc})") from None
     where = f"{path}"
-    known = {"ssp", "samples", "seed", "stop_time", "window", "tolerance", "factor"}
+    known = {"ssp", "systems", "samples", "seed", "stop_time", "window", "tolerance", "factor"}
     unknown = set(d) - known
     if unknown:
         raise ValueError(f"{where}: unknown key(s) {', '.join(sorted(unknown))}; known: {', '.join(sorted(known))}")
     from . import layout
 
-    ssp = Path(d.get("ssp", "ssp/Manipulator_corrected.ssp"))
-    if not ssp.is_absolute():
-        ssp = (root or layout.root()) / ssp
+    if "ssp" in d and "systems" in d:
+        raise ValueError(f"{where}: give ssp or systems, not both")
+    names = d.get("systems", [d.get("ssp", "ssp/Manipulator_corrected.ssp")])
+    if isinstance(names, str) or not names or not all(isinstance(n, str) for n in names):
+        raise ValueError(f"{where}: systems = [\"ssp/A.ssp\", ...] needs a non-empty list of SSP paths")
+    systems = tuple(Path(n) if Path(n).is_absolute() else (root or layout.root()) / n for n in names)
+    if len({system_name(n) for n in systems}) != len(systems):
+        raise ValueError(f"{where}: two systems have the same file name")
+    ssp = systems[0]
     factors = []
     for i, f in enumerate(d.get("factor", []), 1):
         fw = f"{where}: factor {i}"
-        extra = set(f) - {"name", "variable", "variables", "relative", *KINDS}
+        extra = set(f) - {"name", "variable", "variables", "relative", "weights", *KINDS}
         if extra:
             raise ValueError(f"{fw}: unknown key(s) {', '.join(sorted(extra))}")
         variables = f.get("variables") or ([f["variable"]] if "variable" in f else None)
@@ -125,8 +151,13 @@ def load_spec(path, samples: int | None = None, stop_time: float | None = None, 
             raise ValueError(f"{fw}: {kinds[0]} needs finite numbers")
         if kinds[0] == "uniform" and not values[0] < values[1]:
             raise ValueError(f"{fw}: uniform = [low, high] needs low < high")
+        weights = f.get("weights")
+        if weights is not None:
+            weights = tuple(float(w) for w in weights)
+            if len(weights) != len(variables) or not all(math.isfinite(w) for w in weights):
+                raise ValueError(f"{fw}: weights needs one finite number per variable")
         factors.append(Factor(str(f.get("name", variables[0])), tuple(variables), kinds[0], values,
-                              bool(f.get("relative", False))))
+                              bool(f.get("relative", False)), weights))
     if len({f.label for f in factors}) != len(factors):
         raise ValueError(f"{where}: two factors have the same name")
     n = int(samples if samples is not None else d.get("samples", 1))
@@ -136,17 +167,32 @@ def load_spec(path, samples: int | None = None, stop_time: float | None = None, 
     window = d.get("window")
     return Spec(ssp, tuple(factors), n, int(d.get("seed", 0)), None if st is None else float(st),
                 None if window is None else (float(window[0]), float(window[1])), float(d.get("tolerance", 1e-2)),
-                text)
+                text, systems)
 
 
 def base_values(spec) -> dict:
-    """The SSP's value of every variable a relative factor scales ({"comp.var": value})."""
+    """The SSP's value of every variable a relative factor scales ({"comp.var": value}); with
+    several systems, the value must be the same in each (else the same sample would not be the
+    same plant on every system): ValueError naming the variable."""
+    out = None
+    for ssp in spec.systems:
+        here = _base_values(ssp, spec.factors)
+        if out is not None:
+            for v, x in here.items():
+                if x != out[v]:
+                    raise ValueError(f"factor variable {v}: {x!r} in {system_name(ssp)} but {out[v]!r} in "
+                                     f"{system_name(spec.systems[0])}; a relative factor needs one base value")
+        out = here
+    return out
+
+
+def _base_values(ssp, factors) -> dict:
     from .master import load_ssp
 
-    wanted = {v for f in spec.factors if f.relative for v in f.variables}
+    wanted = {v for f in factors if f.relative for v in f.variables}
     if not wanted:
         return {}
-    system = load_ssp(spec.ssp)
+    system = load_ssp(ssp)
     try:
         out = {}
         for v in wanted:
@@ -181,8 +227,10 @@ def samples(spec, base: dict | None = None) -> list[dict]:
                 values[f.label] = float(rng.uniform(a, b) if f.kind == "uniform" else rng.normal(a, b))
             settings, step = {}, None
             for f in spec.factors:
-                for v in f.variables:
+                for i, v in enumerate(f.variables):
                     x = values[f.label] * base[v] if f.relative else values[f.label]
+                    if f.weights is not None:
+                        x *= f.weights[i]
                     if v == "step":
                         step = x
                     else:
@@ -223,7 +271,7 @@ def run_sample(sample: dict, ssp: str, stop_time, window, tolerance) -> dict:
     from .master import Override, RunStopped, SystemError_
     from .master.run import run_system
 
-    row = {"id": sample["id"], **{f"factor: {k}": v for k, v in sample["factors"].items()}}
+    row = {"system": system_name(ssp), "id": sample["id"], **{f"factor: {k}": v for k, v in sample["factors"].items()}}
     t0 = time.perf_counter()
     try:
         overrides = [Override(*k.split(".", 1), repr(v), "sweep") for k, v in sample["set"].items()]
@@ -250,14 +298,72 @@ def run_sample(sample: dict, ssp: str, stop_time, window, tolerance) -> dict:
     for j in range(3):
         row[f"peak_u[{j + 1}]"] = c["peak"][j]
         row[f"tv_u_per_s[{j + 1}]"] = c["tv_per_s"][j]
+    row.update(diagnostics(r, (lo, hi), _controller_values(ssp, sample["set"])))
     row["wall_s"] = time.perf_counter() - t0
     return row
+
+
+def _controller_values(ssp: str, settings: dict) -> dict:
+    """beta0, beta1 and t_switch of the sample's controller (the SSP's, or the sample's override)."""
+    c = _system(ssp).components.get("controller")
+    out = {}
+    for name in ("beta0", "beta1", "t_switch"):
+        key = f"controller.{name}"
+        if key in settings:
+            out[name] = float(settings[key])
+        elif c is not None and name in c.parameters:
+            out[name] = float(c.parameters[name][1])
+    return out
+
+
+def diagnostics(r, window, controller: dict) -> dict:
+    """What a failing sample is measured by, per joint j (worst joint first, then the why):
+
+    * ``worst_joint``: the joint of the largest tracking error on the window;
+    * ``sat_window[j]``: fraction of the window's samples where the actuator limit is active
+      (u != tau), ``sat_after[j]``: the same from t_switch on;
+    * ``dist_hat_max``: max ||taud_hat|| from t_switch + 1 s on: the observer's estimate of all that
+      the model leaves out (external disturbance, friction, model mismatch), against ``beta0``;
+      ``dist_hat_rate_max``: max ||d taud_hat / dt|| (finite differences) against ``beta1``;
+    * ``beta0``, ``beta1``, ``t_switch``: the controller's.
+    """
+    t = r["time"]
+    lo, hi = window
+    names = r.dtype.names
+    out = {}
+    track = np.column_stack([np.abs(r[f"plant.x[{j}]"] - r[f"trajectory.xd[{j}]"]) for j in (1, 2, 3)])
+    m = (t >= lo) & (t <= hi)
+    out["worst_joint"] = int(np.argmax(track[m].max(axis=0))) + 1 if m.any() else None
+    ts = controller.get("t_switch", 0.0)
+    after = t >= ts
+    if "controller.tau[1]" in names:
+        for j in (1, 2, 3):
+            sat = r[f"controller.u[{j}]"] != r[f"controller.tau[{j}]"]
+            out[f"sat_window[{j}]"] = float(sat[m].mean()) if m.any() else None
+            out[f"sat_after[{j}]"] = float(sat[after].mean()) if after.any() else None
+    if "controller.taud_hat[1]" in names:
+        d = np.column_stack([r[f"controller.taud_hat[{j}]"] for j in (1, 2, 3)])
+        late = t >= ts + 1.0
+        if late.sum() > 2:
+            out["dist_hat_max"] = float(np.linalg.norm(d[late], axis=1).max())
+            rate = np.diff(d[late], axis=0) / np.diff(t[late])[:, None]
+            out["dist_hat_rate_max"] = float(np.linalg.norm(rate, axis=1).max())
+    out.update({k: controller.get(k) for k in ("beta0", "beta1", "t_switch")})
+    return out
 
 
 # --- the table ------------------------------------------------------------------------------------
 
 def build_ids(ssp) -> dict:
-    """{FMU in the SSP: the ftmanip build id it bundles (or its GUID)}; read once per SSP file."""
+    """{FMU in the SSP: the ftmanip build id it bundles (or its GUID)}; read once per SSP file.
+    Several SSPs: their FMUs together (an FMU of the same name in two SSPs under ``SSP:FMU``
+    when its ids differ)."""
+    if isinstance(ssp, (tuple, list)):
+        out = {}
+        for one in ssp:
+            for k, v in build_ids(one).items():
+                out[k if out.get(k, v) == v else f"{system_name(one)}:{k}"] = v
+        return out
     st = os.stat(ssp)
     return _build_ids(str(ssp), st.st_mtime_ns, st.st_size)
 
@@ -290,12 +396,13 @@ def write_table(rows: list, path, spec, csv: bool = False) -> None:
     from . import __version__
     from .files import atomic_path
 
-    rows = sorted(rows, key=lambda r: r["id"])
+    order = {system_name(p): i for i, p in enumerate(spec.systems)}
+    rows = sorted(rows, key=lambda r: (order.get(r.get("system"), len(order)), r["id"]))
     names = list(dict.fromkeys(k for r in rows for k in r))
     table = pa.Table.from_pylist([{k: r.get(k) for k in names} for r in rows])
     meta = {b"ftmanip.sweep.spec": spec.text.encode(), b"ftmanip.sweep.digest": spec.digest.encode(),
             b"ftmanip.sweep.samples": str(spec.samples).encode(), b"ftmanip.version": __version__.encode(),
-            b"ftmanip.fmu_build_ids": json.dumps(build_ids(spec.ssp)).encode()}
+            b"ftmanip.fmu_build_ids": json.dumps(build_ids(list(spec.systems))).encode()}
     table = table.replace_schema_metadata({**(table.schema.metadata or {}), **meta})
     with atomic_path(path) as tmp:
         pq.write_table(table, tmp)
@@ -357,10 +464,12 @@ def sweep(spec: Spec, output, workers: int | None = None, scheduler: str | None 
 
     from .files import check_output_file
 
-    check_output_file(output, inputs=[spec.ssp])
+    check_output_file(output, inputs=list(spec.systems))
     rows = finished(output, spec)
-    done = {r["id"] for r in rows}
-    todo = [s for s in samples(spec) if s["id"] not in done]
+    first = system_name(spec.systems[0])
+    done = {(r.get("system") or first, r["id"]) for r in rows}  # tables from before ``systems``: one system
+    every = samples(spec)
+    todo = [(s, str(p)) for p in spec.systems for s in every if (system_name(p), s["id"]) not in done]
     bar = _Progress(len(done) + len(todo), len(done)) if progress else None
     if not todo:
         write_table(rows, output, spec, csv)
@@ -379,8 +488,8 @@ def sweep(spec: Spec, output, workers: int | None = None, scheduler: str | None 
                                dashboard_address=None, silence_logs=logging.ERROR, local_directory=scratch.name)
     client = Client(cluster if cluster is not None else scheduler)
     try:
-        futures = client.map(run_sample, todo, ssp=str(spec.ssp), stop_time=spec.stop_time, window=spec.window,
-                             tolerance=spec.tolerance, pure=False)
+        futures = client.map(run_sample, [s for s, _ in todo], [p for _, p in todo], stop_time=spec.stop_time,
+                             window=spec.window, tolerance=spec.tolerance, pure=False)
         last = time.perf_counter()
         try:
             for fut in as_completed(futures):
@@ -424,3 +533,192 @@ def summary(rows: list, tolerance: float) -> str:
     for reason, n in sorted(reasons.items(), key=lambda kv: -kv[1]):
         lines.append(f"\n{n} failed: {reason}")
     return "\n".join(lines)
+
+
+# --- the doc's tables (ftmanip docs: ``sweep SPEC`` blocks) ---------------------------------------
+
+def _stats(rows: list) -> tuple:
+    """(n, failed, successes, median, 90 %, max of tracking_max over the rows that ran)."""
+    ok = [r for r in rows if r.get("status") == "ok"]
+    err = np.array([r["tracking_max"] for r in ok], float)
+    good = sum(bool(r.get("success")) for r in ok)
+    if not len(err):
+        return len(rows), len(rows), 0, math.nan, math.nan, math.nan
+    return len(rows), len(rows) - len(ok), good, float(np.median(err)), float(np.quantile(err, 0.9)), float(err.max())
+
+
+def _rate(good: int, n: int) -> str:
+    return f"{good}/{n} ({100 * good / n:.0f} %)" if n else "-"
+
+
+def _e(v) -> str:
+    return "-" if v is None or (isinstance(v, float) and not math.isfinite(v)) else f"{v:.2e}"
+
+
+def _level(v) -> str:
+    return f"{v:g}"
+
+
+def _median(values) -> float:
+    values = [v for v in values if v is not None and math.isfinite(v)]
+    return float(np.median(values)) if values else math.nan
+
+
+def _by_system(spec, rows) -> dict:
+    first = system_name(spec.systems[0])
+    out = {system_name(p): [] for p in spec.systems}
+    for r in rows:
+        out.setdefault(r.get("system") or first, []).append(r)
+    return out
+
+
+def tables(spec, rows: list) -> str:
+    """The Markdown tables of a finished sweep: the summary per system; the success rate and error
+    per level of each grid factor (one table per system and pair of levels for a two-factor grid);
+    for random factors, their median value among the successes and the misses; then why the misses
+    miss (worst joint, actuator limit active on the window, the disturbance estimate against beta0
+    and its rate against beta1, the velocity observer's error), per system."""
+    tol = spec.tolerance
+    systems = _by_system(spec, rows)
+    lines = [f"| system | samples | failed | success (<= {tol:g}) | median error | 90 % | max |",
+             "|---|---|---|---|---|---|---|"]
+    for name, rs in systems.items():
+        n, failed, good, med, q90, mx = _stats(rs)
+        lines.append(f"| {name} | {n} | {failed} | {_rate(good, n)} | {_e(med)} | {_e(q90)} | {_e(mx)} |")
+    grid = [f for f in spec.factors if f.kind == "grid"]
+    random = [f for f in spec.factors if f.kind != "grid"]
+    if len(grid) == 2 and not random:
+        fa, fb = grid
+        for name, rs in systems.items():
+            cell = {(r[f"factor: {fa.label}"], r[f"factor: {fb.label}"]): r for r in rs}
+            lines += ["", f"{name}: max abs(x - xd) on the window (worst joint; a miss in bold), {fa.label} "
+                      f"(rows) against {fb.label} (columns):", "",
+                      f"| {fa.label} | " + " | ".join(_level(b) for b in fb.values) + " |",
+                      "|---|" + "---|" * len(fb.values)]
+            for a in fa.values:
+                cells = []
+                for b in fb.values:
+                    r = cell.get((a, b))
+                    if r is None:
+                        cells.append("")
+                    elif r.get("status") != "ok":
+                        cells.append("failed")
+                    else:
+                        text = f"{r['tracking_max']:.1e} (j{r.get('worst_joint')})"
+                        cells.append(text if r.get("success") else f"**{text}**")
+                lines.append(f"| {_level(a)} | " + " | ".join(cells) + " |")
+    else:
+        for f in grid:
+            if len(f.values) < 2:
+                continue
+            lines += ["", f"| {f.label} | " + " | ".join(f"{n}: success, max error" for n in systems) + " |",
+                      "|---|" + "---|" * len(systems)]
+            for v in f.values:
+                cells = []
+                for rs in systems.values():
+                    n, _, good, _, _, mx = _stats([r for r in rs if r.get(f"factor: {f.label}") == v])
+                    cells.append(f"{_rate(good, n)}, {_e(mx)}")
+                lines.append(f"| {_level(v)} | " + " | ".join(cells) + " |")
+    if random:
+        lines += ["", "| factor | " + " | ".join(f"{n}: median among successes / misses" for n in systems) + " |",
+                  "|---|" + "---|" * len(systems)]
+        for f in random:
+            cells = []
+            for rs in systems.values():
+                ok = [r for r in rs if r.get("status") == "ok"]
+                hit = _median([r[f"factor: {f.label}"] for r in ok if r.get("success")])
+                miss = _median([r[f"factor: {f.label}"] for r in ok if not r.get("success")])
+                cells.append(f"{hit:.4g} / {miss:.4g}".replace("nan", "-"))
+            lines.append(f"| {f.label} | " + " | ".join(cells) + " |")
+    lines += ["", "Why the misses miss (medians over the misses, against the successes where both exist; "
+              "limit: share of the window's samples with u != tau on the worst joint; estimate: max "
+              "norm(taud_hat) from t_switch + 1 s on, over beta0; its rate over beta1; observer: max "
+              "abs(v_hat - v), t >= 5):", "",
+              "| system | misses | worst joint 1 / 2 / 3 | limit active on the window | estimate / beta0 "
+              "| rate / beta1 | velocity observer error |", "|---|---|---|---|---|---|---|"]
+    for name, rs in systems.items():
+        ok = [r for r in rs if r.get("status") == "ok"]
+        miss = [r for r in ok if not r.get("success")]
+        hit = [r for r in ok if r.get("success")]
+        joints = [sum(r.get("worst_joint") == j for r in miss) for j in (1, 2, 3)]
+        sat = [r.get(f"sat_window[{r.get('worst_joint')}]") for r in miss]
+        n_sat = sum(bool(x) for x in sat if x is not None)
+
+        def pair(key, bound=None):
+            def ratio(r):
+                v = r.get(key)
+                b = r.get(bound) if bound else 1.0
+                return None if v is None or not b else v / b
+            a, b = _median([ratio(r) for r in miss]), _median([ratio(r) for r in hit])
+            return f"{_e(a)} / {_e(b)}" if miss and hit else _e(a if miss else b)
+
+        lines.append(f"| {name} | {len(miss)} of {len(ok)} | {' / '.join(map(str, joints))} | "
+                     f"{n_sat} of {len(miss)} (median {_median(sat):.2f})".replace("nan", "-") + " | "
+                     f"{pair('dist_hat_max', 'beta0')} | {pair('dist_hat_rate_max', 'beta1')} | "
+                     f"{pair('velocity_err_max')} |")
+    reasons = {}
+    for r in rows:
+        if r.get("status") != "ok":
+            key = (r.get("system"), r.get("reason", ""))
+            reasons[key] = reasons.get(key, 0) + 1
+    for (name, reason), n in sorted(reasons.items(), key=lambda kv: -kv[1]):
+        lines.append(f"\n{name}: {n} failed: {reason}")
+    return "\n".join(lines)
+
+
+def markdown(spec_path, results=None, figures=None, workers: int | None = None) -> str:
+    """Run (or resume) the sweep of ``spec_path`` and return its tables for the docs.
+
+    Parameters
+    ----------
+    spec_path : path
+        The spec, normally ``studies/NAME.toml`` of the checkout.
+    results : path, optional
+        Folder of the Parquet table ``<spec stem>.parquet`` (default: ``results/``, not committed).
+        A finished table is reused: the sweep runs only the samples it does not hold.
+    figures : path, optional
+        Folder of the figures (default ``docs/figures/robustness/<spec stem>/``), two per system
+        (ftmanip.plot.plot_sweep), ``<system>_sweep_error_distribution.png`` and
+        ``<system>_sweep_success_map.png``.
+    workers : int, optional
+        Local worker processes (default: one per core).
+
+    Returns
+    -------
+    str
+        The command line, the figures' links and the tables of :func:`tables`.
+    """
+    from . import layout
+    from .build import build_all
+    from .plot import plot_sweep
+
+    spec_path = Path(spec_path)
+    root = layout.root()
+    spec = load_spec(spec_path)
+    stem = spec_path.stem
+    results = Path(results) if results is not None else root / "results"
+    figures = Path(figures) if figures is not None else root / "docs" / "figures" / "robustness" / stem
+    results.mkdir(parents=True, exist_ok=True)
+    output = results / f"{stem}.parquet"
+    build_all()  # the FMUs and SSPs current, as ftmanip sweep does
+    rows = sweep(spec, output, workers=workers, progress=False)
+    written = []
+    for p in spec.systems:
+        written += plot_sweep(output, figures, system=system_name(p), prefix=f"{system_name(p)}_",
+                              tolerance=spec.tolerance)
+
+    def rel(p: Path) -> str:
+        try:
+            return p.resolve().relative_to(root).as_posix()
+        except ValueError:
+            return p.name
+
+    n = len(samples(spec))
+    links = ", ".join(f"[{p.stem.removesuffix('_sweep_success_map').removesuffix('_sweep_error_distribution')} "
+                      f"{'success map' if p.stem.endswith('map') else 'error distribution'}]"
+                      f"({Path(rel(p)).relative_to('docs').as_posix() if rel(p).startswith('docs/') else rel(p)})"
+                      for p in written)
+    head = (f"`ftmanip sweep {rel(spec_path)} --output results/{stem}.parquet --workers 2` "
+            f"({n} samples on each of {len(spec.systems)} system(s); window "
+            f"{list(spec.window) if spec.window else '[8.5, stop time]'}; figures: {links})")
+    return head + "\n\n" + tables(spec, rows)

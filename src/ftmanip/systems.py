@@ -12,6 +12,9 @@ change here and in the component's own folder.
 ``Manipulator_baseline``       the same plant and reference under computed-torque PD control
 ``Manipulator_encoder``        the corrected design fed by a quantizing encoder (2^18 counts per
                                revolution, 1 um for the prismatic joint)
+``Manipulator_robust``         the robust scenario (corrected + R1-R2 of ftmanip.scenarios)
+``Manipulator_robust_encoder`` the robust scenario fed by the same encoder
+``Manipulator_baseline_encoder`` the baseline fed by the same encoder
 =============================  ==============================================================
 """
 
@@ -24,7 +27,7 @@ from dataclasses import dataclass
 from .baseline import ComputedTorqueParams
 from .encoder import EncoderParams
 from .parameters import flatten
-from .scenarios import CORRECTED, PAPER, Scenario
+from .scenarios import CORRECTED, PAPER, ROBUST, Scenario
 
 
 @dataclass(frozen=True)
@@ -121,6 +124,12 @@ SYSTEMS = {s.name: s for s in (
                 name="Manipulator_baseline", what="with computed-torque PD control (the baseline)"),
     closed_loop(CORRECTED, sensor=Component("encoder", "Encoder", ENCODER), name="Manipulator_encoder",
                 what="with the finite-time controller fed by a quantizing encoder"),
+    closed_loop(ROBUST, what="with the finite-time sliding-mode controller, robust margins (R1-R2)"),
+    closed_loop(ROBUST, sensor=Component("encoder", "Encoder", ENCODER), name="Manipulator_robust_encoder",
+                what="with the finite-time controller, robust margins (R1-R2), fed by a quantizing encoder"),
+    closed_loop(CORRECTED, Component("controller", "ComputedTorqueController", BASELINE_CONTROLLER),
+                sensor=Component("encoder", "Encoder", ENCODER), name="Manipulator_baseline_encoder",
+                what="with computed-torque PD control (the baseline) fed by a quantizing encoder"),
 )}
 
 # every FMU some system uses, in first-use order: what ``ftmanip build`` builds
@@ -152,6 +161,8 @@ def with_params(system: SystemDescription, component: str, **changes) -> SystemD
 
 
 def with_sensor(system: SystemDescription, sensor: Component) -> SystemDescription:
-    """``system`` (without a sensor) with ``sensor`` between plant.x and controller.x."""
-    controller = system.component("controller")
-    return closed_loop(system.scenario, controller, sensor, name=f"{system.name}_{sensor.name}")
+    """``system`` (without a sensor) with ``sensor`` between plant.x and controller.x; its plant
+    and trajectory as they are (also when changed by :func:`with_params`)."""
+    out = closed_loop(system.scenario, system.component("controller"), sensor, name=f"{system.name}_{sensor.name}")
+    keep = {c.name: c for c in system.components}
+    return dataclasses.replace(out, components=tuple(keep.get(c.name, c) for c in out.components))
