@@ -18,7 +18,7 @@ EXAMPLES = {
     "run": "ftmanip run --output results/corrected.csv --plot results/figures\n"
            "  ftmanip run --replace controller=My.fmu --set plant.m1=1.2 --output results/mine.csv",
     "validate": "ftmanip validate fmus/Manipulator3DOF.fmu ssp/Manipulator_corrected.ssp",
-    "sweep": "ftmanip sweep studies/masses.toml --output results/masses.parquet --samples 20",
+    "sweep": "ftmanip sweep studies/mismatch.toml --output results/mismatch.parquet --workers 2",
 }
 
 
