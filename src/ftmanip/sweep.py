@@ -585,7 +585,7 @@ def tables(spec, rows: list) -> str:
     for name, rs in systems.items():
         n, failed, good, med, q90, mx = _stats(rs)
         lines.append(f"| {name} | {n} | {failed} | {_rate(good, n)} | {_e(med)} | {_e(q90)} | {_e(mx)} |")
-    grid = [f for f in spec.factors if f.kind == "grid"]
+    grid = [f for f in spec.factors if f.kind == "grid" and len(f.values) > 1]  # a single level is a setting
     random = [f for f in spec.factors if f.kind != "grid"]
     if len(grid) == 2 and not random:
         fa, fb = grid
@@ -609,8 +609,6 @@ def tables(spec, rows: list) -> str:
                 lines.append(f"| {_level(a)} | " + " | ".join(cells) + " |")
     else:
         for f in grid:
-            if len(f.values) < 2:
-                continue
             lines += ["", f"| {f.label} | " + " | ".join(f"{n}: success, max error" for n in systems) + " |",
                       "|---|" + "---|" * len(systems)]
             for v in f.values:
@@ -700,7 +698,7 @@ def markdown(spec_path, results=None, figures=None, workers: int | None = None) 
     figures = Path(figures) if figures is not None else root / "docs" / "figures" / "robustness" / stem
     results.mkdir(parents=True, exist_ok=True)
     output = results / f"{stem}.parquet"
-    build_all()  # the FMUs and SSPs current, as ftmanip sweep does
+    list(build_all())  # the FMUs and SSPs current, as ftmanip sweep does (build_all is a generator)
     rows = sweep(spec, output, workers=workers, progress=False)
     written = []
     for p in spec.systems:
