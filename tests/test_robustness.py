@@ -1,6 +1,6 @@
 """What the robustness studies add (docs/robustness.md): sweeps over several systems with the
 same draws, factor weights, ``sweep.markdown`` for the docs' generated blocks, the robust scenario
-(differing from the corrected one exactly in R1-R3) and its SSP."""
+(differing from the corrected one exactly in R1-R2) and its SSP."""
 
 from __future__ import annotations
 
@@ -91,15 +91,14 @@ def test_markdown_runs_both_systems_on_the_same_draws(built, tmp_path):
     assert sweep.markdown(spec_path, results=tmp_path / "results", figures=tmp_path / "figures") == md
 
 
-def test_robust_differs_from_corrected_exactly_in_r1_r3():
+def test_robust_differs_from_corrected_exactly_in_r1_r2():
     assert ROBUST.plant == CORRECTED.plant and ROBUST.trajectory == CORRECTED.trajectory
     assert (ROBUST.step, ROBUST.stop_time) == (CORRECTED.step, CORRECTED.stop_time)
     a, b = dataclasses.asdict(CORRECTED.controller), dataclasses.asdict(ROBUST.controller)
-    assert {k for k in a if a[k] != b[k]} == {"u_upper", "u_lower", "beta0", "beta1", "filter_time"}
-    assert b["filter_time"] < a["filter_time"]
+    assert {k for k in a if a[k] != b[k]} == {"u_upper", "u_lower", "beta0", "beta1"}
     assert b["u_upper"][1:] == a["u_upper"][1:] and b["u_lower"][1:] == a["u_lower"][1:]
     assert b["u_upper"][0] > a["u_upper"][0] and b["u_lower"][0] > a["u_lower"][0]
-    assert [k for k, _ in ROBUST.changes] == [k for k, _ in CORRECTED.changes] + ["R1", "R2", "R3"]
+    assert [k for k, _ in ROBUST.changes] == [k for k, _ in CORRECTED.changes] + ["R1", "R2"]
     # the bounds of (2) for twice Section V's disturbance hold along the reference
     bound = math.sqrt(3) * (2 * 2 + 0.2 * 1.0)
     assert b["beta0"] >= bound and b["beta1"] >= math.sqrt(3) * (2 * 1 + 0.2 * 8)

@@ -1,6 +1,6 @@
 """The scenarios: ``paper`` (Section V as printed), ``corrected`` (the smallest set of
 documented changes that makes the paper's claims hold) and ``robust`` (the corrected design with
-margins for the robustness claim: R1-R3, docs/robustness.md).  Each change names the erratum it
+margins for the robustness claim: R1-R2, docs/robustness.md).  Each change names the erratum it
 answers (E1-E7 of docs/paper-reproduction.md)."""
 
 from __future__ import annotations
@@ -66,28 +66,24 @@ CORRECTED = Scenario(
 # masses +20 %, or +10 % with a doubled disturbance and the FRICTION level of ftmanip.studies.
 # R2: beta0 >= ||tau_d|| and beta1 >= ||tau_d'|| of (2) for the disturbance up to twice Section
 # V's: (2 + 2 sin t) [1, 1, 1] + 0.2 x has ||tau_d|| <= sqrt(3) (4 + 0.2) = 7.3 and ||tau_d'|| <=
-# sqrt(3) (2 + 0.2 x 8) = 6.2 along the reference; 10 and 10.  R3: the type-2 filter of the
-# disturbance estimate (E4) follows a sinusoid of frequency w with an error of about (w T)^2 of it;
-# at T = 5 ms a 20 rad/s disturbance leaves 1 % of it unestimated, which joint 3's small inertia
-# turns into a 1e-2 tracking error; T = 2 ms (two samples at 1 kHz) leaves a sixth of that.
+# sqrt(3) (2 + 0.2 x 8) = 6.2 along the reference; 10 and 10.  (A shorter filter time of the
+# disturbance estimate, 2 ms, would follow a 20 rad/s disturbance but loses the lighter, shorter
+# arm and amplifies encoder noise: not taken, see docs/robustness.md, studies/filter*.toml.)
 ROBUST_U_UPPER = 300.0
 ROBUST_U_LOWER = 220.0
 ROBUST_BETA = 10.0
-ROBUST_FILTER_TIME = 0.002
 
 ROBUST = Scenario(
     "robust",
     controller=CORRECTED.controller.replace(u_upper=(ROBUST_U_UPPER,) + CORRECTED.controller.u_upper[1:],
                                             u_lower=(ROBUST_U_LOWER,) + CORRECTED.controller.u_lower[1:],
-                                            beta0=ROBUST_BETA, beta1=ROBUST_BETA, filter_time=ROBUST_FILTER_TIME),
+                                            beta0=ROBUST_BETA, beta1=ROBUST_BETA),
     step=CORRECTED.step,
     changes=CORRECTED.changes + (
         ("R1", f"joint 1 limits with a margin: u_upper = {ROBUST_U_UPPER:g} N, u_lower = {ROBUST_U_LOWER:g} N "
                f"(E3's {JOINT1_U_UPPER:g}/{JOINT1_U_LOWER:g} N are the nominal arm's exact need)"),
         ("R2", f"beta0 = beta1 = {ROBUST_BETA:g}: the bounds of (2) for the disturbance up to twice Section V's "
                f"(corrected: {CORRECTED.controller.beta0:g}, {CORRECTED.controller.beta1:g})"),
-        ("R3", f"disturbance-estimate filter time {ROBUST_FILTER_TIME * 1e3:g} ms instead of "
-               f"{CORRECTED.controller.filter_time * 1e3:g} ms: disturbances up to 20 rad/s"),
     ),
 )
 

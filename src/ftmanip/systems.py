@@ -12,7 +12,7 @@ change here and in the component's own folder.
 ``Manipulator_baseline``       the same plant and reference under computed-torque PD control
 ``Manipulator_encoder``        the corrected design fed by a quantizing encoder (2^18 counts per
                                revolution, 1 um for the prismatic joint)
-``Manipulator_robust``         the robust scenario (corrected + R1-R3 of ftmanip.scenarios)
+``Manipulator_robust``         the robust scenario (corrected + R1-R2 of ftmanip.scenarios)
 ``Manipulator_robust_encoder`` the robust scenario fed by the same encoder
 ``Manipulator_baseline_encoder`` the baseline fed by the same encoder
 =============================  ==============================================================
@@ -124,9 +124,9 @@ SYSTEMS = {s.name: s for s in (
                 name="Manipulator_baseline", what="with computed-torque PD control (the baseline)"),
     closed_loop(CORRECTED, sensor=Component("encoder", "Encoder", ENCODER), name="Manipulator_encoder",
                 what="with the finite-time controller fed by a quantizing encoder"),
-    closed_loop(ROBUST, what="with the finite-time sliding-mode controller, robust margins (R1-R3)"),
+    closed_loop(ROBUST, what="with the finite-time sliding-mode controller, robust margins (R1-R2)"),
     closed_loop(ROBUST, sensor=Component("encoder", "Encoder", ENCODER), name="Manipulator_robust_encoder",
-                what="with the finite-time controller, robust margins (R1-R3), fed by a quantizing encoder"),
+                what="with the finite-time controller, robust margins (R1-R2), fed by a quantizing encoder"),
     closed_loop(CORRECTED, Component("controller", "ComputedTorqueController", BASELINE_CONTROLLER),
                 sensor=Component("encoder", "Encoder", ENCODER), name="Manipulator_baseline_encoder",
                 what="with computed-torque PD control (the baseline) fed by a quantizing encoder"),
