@@ -18,7 +18,7 @@ EXAMPLES = {
     "run": "ftmanip run --output results/corrected.csv --plot results/figures\n"
            "  ftmanip run --replace controller=My.fmu --set plant.m1=1.2 --output results/mine.csv",
     "validate": "ftmanip validate fmus/Manipulator3DOF.fmu ssp/Manipulator_corrected.ssp",
-    "sweep": "ftmanip sweep studies/masses.toml --output results/masses.parquet --samples 20",
+    "sweep": "ftmanip sweep studies/mismatch.toml --output results/mismatch.parquet --workers 2",
     "export-cross-check": "ftmanip export-cross-check ../fmi-cross-check",
 }
 
@@ -354,7 +354,12 @@ def cmd_sweep(a):
     good = sum(bool(r.get("success")) for r in ok)
     print(f"wrote {a.output} ({len(rows)} samples: {len(ok)} ran, {len(rows) - len(ok)} failed; "
           f"{good} within the tolerance {spec.tolerance:g})")
-    print(sweep.summary(rows, spec.tolerance))
+    if len(spec.systems) == 1:
+        print(sweep.summary(rows, spec.tolerance))
+    else:
+        for p in spec.systems:
+            name = sweep.system_name(p)
+            print(f"\n{name}:\n" + sweep.summary([r for r in rows if r.get("system") == name], spec.tolerance))
 
 
 def cmd_validate(a):
