@@ -48,7 +48,7 @@ def test_weights_and_systems_in_the_spec(tmp_path):
     spec = sweep.load_spec(spec_file(tmp_path))
     assert [sweep.system_name(p) for p in spec.systems] == ["Manipulator_corrected", "Manipulator_baseline"]
     s = sweep.samples(spec, base={"plant.m1": 1.0, "plant.m2": 1.0, "plant.m3": 1.0})
-    assert len(s) == 2
+    assert [x["id"] for x in s] == [0, 1]
     for x in s:
         level = x["factors"]["friction level"]
         assert 0.5 <= level <= 1.0
@@ -74,6 +74,8 @@ def test_markdown_runs_both_systems_on_the_same_draws(built, tmp_path):
     md = sweep.markdown(spec_path, results=tmp_path / "results", figures=tmp_path / "figures", workers=2)
     rows = pq.read_table(tmp_path / "results" / "two.parquet").to_pylist()
     assert len(rows) == 4 and all(r["status"] == "ok" for r in rows)
+    assert sorted((r["system"], r["id"]) for r in rows) == sorted((n, i) for n in ("Manipulator_corrected",
+                                                                               "Manipulator_baseline") for i in (0, 1))
     by = {}
     for r in rows:
         by.setdefault(r["id"], {})[r["system"]] = r

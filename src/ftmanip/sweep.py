@@ -227,10 +227,10 @@ def samples(spec, base: dict | None = None) -> list[dict]:
                 values[f.label] = float(rng.uniform(a, b) if f.kind == "uniform" else rng.normal(a, b))
             settings, step = {}, None
             for f in spec.factors:
-                for i, v in enumerate(f.variables):
+                for k, v in enumerate(f.variables):  # not i: that is the sample's id
                     x = values[f.label] * base[v] if f.relative else values[f.label]
                     if f.weights is not None:
-                        x *= f.weights[i]
+                        x *= f.weights[k]
                     if v == "step":
                         step = x
                     else:
