@@ -68,7 +68,7 @@ CORRECTED = Scenario(
 # V's: (2 + 2 sin t) [1, 1, 1] + 0.2 x has ||tau_d|| <= sqrt(3) (4 + 0.2) = 7.3 and ||tau_d'|| <=
 # sqrt(3) (2 + 0.2 x 8) = 6.2 along the reference; 10 and 10.  (A shorter filter time of the
 # disturbance estimate, 2 ms, would follow a 20 rad/s disturbance but loses the lighter, shorter
-# arm and amplifies encoder noise: not taken, see docs/robustness.md, studies/filter*.toml.)
+# arm: not taken, see docs/robustness.md, studies/filter.toml and studies/filter_costs.toml.)
 ROBUST_U_UPPER = 300.0
 ROBUST_U_LOWER = 220.0
 ROBUST_BETA = 10.0
