@@ -310,13 +310,13 @@ def _compare(ssp, stop_time, step, output_interval, engines, stream):
         r = runner(ssp, stop_time, step, output_interval, **kwargs)
         results[name] = (_time.perf_counter() - t, {algo: difference(r, ref) for algo, ref in refs.items()})
     sigs, short = ("plant.x", "plant.v", "controller.u"), {GAUSS_SEIDEL: "GS", JACOBI: "J"}
-    print(f"{Path(ssp).name}: {stop_time:g} s, output every {output_interval:g} s; max |engine - ftmanip| "
-          "of x, v, u (u: the command applied from t on)", file=stream)
-    head = "".join(f"{'d' + s.split('.')[1] + ' ' + short[a]:>10}" for a in refs for s in sigs)
-    print(f"{'run':<22}{'wall s':>7}{head}", file=stream)
+    print(f"{Path(ssp).name}: {stop_time:g} s, output every {output_interval:g} s; max abs(engine - ftmanip) "
+          "of x, v, u (u: the command applied from t on)\n", file=stream)
+    heads = [f"d{s.split('.')[1]} {short[a]}" for a in refs for s in sigs]
+    print("| run | wall s | " + " | ".join(heads) + " |\n|" + "---|" * (2 + len(heads)), file=stream)
     for name, (sec, d) in results.items():
-        cells = "".join(f"{d[a][s]:>10.1e}" for a in refs for s in sigs) if d else ""
-        print(f"{name:<22}{sec:>7.1f}{cells}", file=stream)
+        cells = [f"{d[a][s]:.1e}" for a in refs for s in sigs] if d else [""] * len(heads)
+        print(f"| {name} | {sec:.1f} | " + " | ".join(cells) + " |", file=stream)
     return results
 
 

@@ -12,7 +12,8 @@ Block names: ``study NAME`` (a table of ftmanip.studies), ``summary`` (the conve
 ``ftmanip run``), ``sweep SPEC`` (the tables of a robustness study, ftmanip.sweep.markdown),
 ``crosscheck`` (the experiments of ``ftmanip export-cross-check`` and the committed references'
 sizes), ``bench SCRIPT ARGS`` (what ``python benchmarks/SCRIPT ARGS`` prints: timings, machine-dependent,
-so regenerated but never checked).
+so regenerated but never checked), ``external ARGS`` (what ``python -m ftmanip.external ARGS``
+prints: other masters against ours, timed, never checked).
 ``ftmanip docs --check`` regenerates and compares instead of writing; the tests check every fast
 block (under a minute each, ftmanip.studies.STUDIES) this way, so a table that drifts from the
 code fails CI.
@@ -88,6 +89,13 @@ def generate(name: str, root: Path) -> str:
         from .crosscheck import markdown
 
         return markdown(root)
+    if kind == "external":
+        p = subprocess.run([sys.executable, "-m", "ftmanip.external", *shlex.split(arg)], cwd=root,
+                           capture_output=True, text=True)
+        if p.returncode != 0:
+            raise ValueError(f"generated block {name!r}: python -m ftmanip.external failed: "
+                             f"{(p.stderr.strip().splitlines() or ['no output'])[-1]}")
+        return p.stdout.strip()
     if kind == "bench":
         script, *args = shlex.split(arg)
         path = root / "benchmarks" / script
@@ -98,7 +106,7 @@ def generate(name: str, root: Path) -> str:
             raise ValueError(f"generated block {name!r}: {script} failed: "
                              f"{(p.stderr.strip().splitlines() or ['no output'])[-1]}")
         return p.stdout.strip()
-    raise ValueError(f"generated block {name!r}: unknown kind {kind!r} (allowed: study, summary, sweep, bench, crosscheck)")
+    raise ValueError(f"generated block {name!r}: unknown kind {kind!r} (allowed: study, summary, sweep, bench, crosscheck, external)")
 
 
 def regenerate(root: Path, only=None, fast: bool = False, check: bool = False, log=print) -> list[Finding]:
