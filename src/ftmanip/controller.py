@@ -210,11 +210,11 @@ class FiniteTimeController:
         ev = [vh[0] - vd[0], vh[1] - vd[1], vh[2] - vd[2]]
         ex = [x[0] - xd[0], x[1] - xd[1], x[2] - xd[2]]
         beta, kappa_s = self._bounds(s3, p, lam, vh[2])
-        if self._implicit:
+        if self._implicit and P.second_order_observers:
             u0 = self.u_prev                                      # u_{k-1}, held until now
             w, phi_hat = self.dobs.estimate(ev, f, beta, vd,      # (9)
                                             (p11 * u0[0], p22 * u0[1] + p23 * u0[2], p23 * u0[1] + p33 * u0[2]))
-        else:
+        else:  # only the trapezoidal rule needs p(x_k) u_{k-1}
             w, phi_hat = self.dobs.estimate(ev, f, beta, vd)
         hp = self.h_prev[0]
         mid = P.hold_midpoint and hp > 0.0 and self.started and t >= P.t_switch - 1e-9
