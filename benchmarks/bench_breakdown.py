@@ -17,12 +17,12 @@ import sys
 
 CHILD = r"""
 import gc, json, sys, time
-from ftmanip.build import SSP_DIR
+from ftmanip import layout
 from ftmanip.master.algorithm import FixedStepAlgorithm, Slave
 from ftmanip.master.recorder import OutputRecorder
 from ftmanip.master.system import load_ssp
 H, N, EVERY = 1e-4, 30000, 10
-system = load_ssp(SSP_DIR / "Manipulator_corrected.ssp")
+system = load_ssp(layout.ssp_dir() / "Manipulator_corrected.ssp")
 slaves = {n: Slave(c, connected={x.src_var for x in system.connections if x.src == n})
           for n, c in system.components.items()}
 for s in slaves.values():

@@ -19,7 +19,8 @@ import time
 from pathlib import Path
 
 from ftmanip import sweep
-from ftmanip.build import SSP_DIR, build_all
+from ftmanip import layout
+from ftmanip.build import build_all
 
 SPEC = """samples = {n}
 seed = 7
@@ -45,7 +46,7 @@ def main():
                     help="keep Dask's worker profiler on (ftmanip sweep turns it off)")
     a = ap.parse_args()
     list(build_all())
-    system = load_ssp(SSP_DIR / "Manipulator_corrected.ssp")
+    system = load_ssp(layout.ssp_dir() / "Manipulator_corrected.ssp")
     run_system(system.copy(), stop_time=0.01)          # warm: imports, first instantiation
     t0 = time.perf_counter()
     run_system(system.copy(), stop_time=a.stop_time)

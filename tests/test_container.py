@@ -13,12 +13,12 @@ from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 from fmpy.util import read_csv
 
-from ftmanip.build import FMU_DIR, SSP_DIR
+from ftmanip import layout
 from ftmanip.master import simulate
 from ftmanip.systems import SYSTEMS
 from test_generic_master import require
 
-FMU = FMU_DIR / "ClosedLoop.fmu"
+FMU = layout.fmu_dir() / "ClosedLoop.fmu"
 SYSTEM = SYSTEMS["Manipulator_corrected"]
 BIN = Path(sys.executable).parent
 FMUSIM = Path(__file__).resolve().parents[1].parent / "shared" / "hosts" / "bin" / "fmusim"
@@ -42,7 +42,7 @@ def test_interface(built):
     md = read_model_description(str(FMU))
     by = {v.name: v for v in md.modelVariables}
     assert [n for n, v in by.items() if v.causality == "input"] == [f"plant.tau_ext[{j}]" for j in (1, 2, 3)]
-    master_cols = simulate(SSP_DIR / "Manipulator_corrected.ssp", stop_time=0.001).dtype.names[1:]
+    master_cols = simulate(layout.ssp_dir() / "Manipulator_corrected.ssp", stop_time=0.001).dtype.names[1:]
     assert sorted(n for n, v in by.items() if v.causality == "output") == sorted(master_cols)
     params = {n: v for n, v in by.items() if v.causality == "parameter"}
     want = {f"{c}.{k}": val for c, p in SYSTEM.parameters().items() for k, val in p.items()}
@@ -57,7 +57,7 @@ def test_fmpy_simulate_equals_ftmanip_run(built, tmp_path):
     assert r.returncode == 0 and "error" not in (r.stdout + r.stderr).lower(), r.stdout + r.stderr
     cl = read_csv(str(tmp_path / "cl.csv"))
     assert cl["time"][-1] == pytest.approx(10.0) and len(cl) == 1001
-    assert max_diff(cl, simulate(SSP_DIR / "Manipulator_corrected.ssp")) <= 1e-9
+    assert max_diff(cl, simulate(layout.ssp_dir() / "Manipulator_corrected.ssp")) <= 1e-9
 
 
 def _instance(tmp_path, name="cl"):
@@ -89,7 +89,7 @@ def test_parameters_are_honoured_in_both_orders(built, tmp_path, when):
     s.freeInstance()
     from ftmanip.master import parse_set
 
-    want = simulate(SSP_DIR / "Manipulator_corrected.ssp", stop_time=0.5, warn=lambda _: None,
+    want = simulate(layout.ssp_dir() / "Manipulator_corrected.ssp", stop_time=0.5, warn=lambda _: None,
                     overrides=[parse_set(f"{n}={v}") for n, v in zip(names, values)])
     assert got == [float(want[f"plant.x[{j}]"][-1]) for j in (1, 2, 3)]
 
@@ -102,7 +102,7 @@ def test_fmusim_start_value_is_honoured(built, tmp_path):
     assert r.returncode == 0, r.stdout + r.stderr
     from ftmanip.master import parse_set
 
-    want = simulate(SSP_DIR / "Manipulator_corrected.ssp", stop_time=1.0, warn=lambda _: None,
+    want = simulate(layout.ssp_dir() / "Manipulator_corrected.ssp", stop_time=1.0, warn=lambda _: None,
                     overrides=[parse_set("controller.t_switch=0.5")])
     assert max_diff(read_csv(str(out)), want) <= 1e-9 * 224   # fmusim's float-sum clock: ulps of u
 

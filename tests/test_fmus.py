@@ -25,7 +25,8 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFr
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
 from fmpy.fmi1 import calloc, free  # noqa: E402
 
-from ftmanip.build import ROOT, fmu_path  # noqa: E402
+from ftmanip import layout  # noqa: E402
+from ftmanip.build import fmu_path  # noqa: E402
 from ftmanip.controller import ControllerParams, FiniteTimeController as Law  # noqa: E402
 from ftmanip.dynamics import ManipulatorModel  # noqa: E402
 from ftmanip.fmi import readme as rd  # noqa: E402
@@ -227,13 +228,13 @@ MISMATCH_SCRIPT = textwrap.dedent("""
     from pathlib import Path
     import ftmanip
     from ftmanip.fmi.build import build_fmu, compute_build_id, default_package_dir
-    from ftmanip.build import FMU_DIR
+    from ftmanip import layout
     tmp = Path(sys.argv[1])
     pkg = tmp / "pkg" / "ftmanip"
     shutil.copytree(default_package_dir(), pkg, ignore=shutil.ignore_patterns("__pycache__"))
     with open(pkg / "trajectory.py", "a") as f:
         f.write("\\n# modified copy (tests/test_fmus.py)\\n")
-    fmu = build_fmu(FMU_DIR / "ReferenceTrajectory" / "ReferenceTrajectory.py", tmp / "out", package_dir=pkg)
+    fmu = build_fmu(layout.fmu_dir() / "ReferenceTrajectory" / "ReferenceTrajectory.py", tmp / "out", package_dir=pkg)
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import (FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE,
                            fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE)
@@ -317,7 +318,7 @@ class Jobs:
                     raise RuntimeError("stopped")
                 with open(self.tmp / f"{key}_{name}.out", "w+") as out, \
                         open(self.tmp / f"{key}_{name}.err", "w+") as err:
-                    p = subprocess.Popen(_jobs_for(name, key, self.tmp), cwd=ROOT, stdout=out, stderr=err)
+                    p = subprocess.Popen(_jobs_for(name, key, self.tmp), cwd=layout.root(), stdout=out, stderr=err)
                     self.procs.add(p)
                     try:
                         p.wait(timeout=300)

@@ -128,13 +128,13 @@ def test_a_package_without_its_shim_fails_the_build_in_one_line(tmp_path, monkey
     """Without the status shim an FMU would lose its documented statuses, silently: the build fails.
     No compiler is involved (CC pointing at one that always fails changes nothing)."""
     from ftmanip import native
-    from ftmanip.build import FMU_DIR
+    from ftmanip import layout
     from ftmanip.fmi.build import build_fmu
 
     monkeypatch.setenv("CC", "/bin/false")
-    build_fmu(FMU_DIR / "ReferenceTrajectory" / "ReferenceTrajectory.py", tmp_path / "ok")
+    build_fmu(layout.fmu_dir() / "ReferenceTrajectory" / "ReferenceTrajectory.py", tmp_path / "ok")
     monkeypatch.setattr(native, "MANIFEST", tmp_path / "no-native.json")  # as in a broken install
     with pytest.raises(OSError, match=r"^ftmanip's native library fmi/_shim/fmi2_status_shim.so is missing from .*: "
                                       r"reinstall ftmanip \(in a checkout: pip install -e \.\)$"):
-        build_fmu(FMU_DIR / "ReferenceTrajectory" / "ReferenceTrajectory.py", tmp_path / "out")
+        build_fmu(layout.fmu_dir() / "ReferenceTrajectory" / "ReferenceTrajectory.py", tmp_path / "out")
     assert list((tmp_path / "out").iterdir()) == []

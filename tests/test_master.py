@@ -10,14 +10,14 @@ import numpy as np
 import pytest
 
 from ftmanip import metrics, reference
-from ftmanip.build import SSP_DIR
+from ftmanip import layout
 from ftmanip.master import JACOBI, SystemError_, dependency_order, load_ssp, simulate
 from ftmanip.plant import Plant
 from ftmanip.reference import columns
 from ftmanip.scenarios import CORRECTED
 
-CORRECTED_SSP = SSP_DIR / "Manipulator_corrected.ssp"
-PAPER_SSP = SSP_DIR / "Manipulator_paper.ssp"
+CORRECTED_SSP = layout.ssp_dir() / "Manipulator_corrected.ssp"
+PAPER_SSP = layout.ssp_dir() / "Manipulator_paper.ssp"
 COLUMNS = columns(CORRECTED)
 FTMANIP = [sys.executable, "-m", "ftmanip"]
 

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from ftmanip.build import FMU_DIR
+from ftmanip import layout
 from ftmanip.fmi import build as fmi_build
 from ftmanip.fmi import handover
 
@@ -95,7 +95,7 @@ def test_a_shim_keeping_another_contract_refuses_the_slave_in_one_line(tmp_path)
     another contract: the bundled handover.py of a built FMU edited, as a stale or foreign FMU would be."""
     import zipfile
 
-    built = fmi_build.build_fmu(FMU_DIR / "ReferenceTrajectory" / "ReferenceTrajectory.py", tmp_path / "built")
+    built = fmi_build.build_fmu(layout.fmu_dir() / "ReferenceTrajectory" / "ReferenceTrajectory.py", tmp_path / "built")
     fmu = tmp_path / built.name
     other = handover.NATIVE_CONTRACT + 998
     with zipfile.ZipFile(built) as zin, zipfile.ZipFile(fmu, "w") as zout:

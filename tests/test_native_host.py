@@ -14,7 +14,7 @@ import pytest
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
-from ftmanip.build import FMU_DIR
+from ftmanip import layout
 
 SRC = Path(__file__).with_name("data") / "native_host.c"
 STEPS, H = 50, 0.01
@@ -38,7 +38,7 @@ def host(tmp_path_factory, built):
     d = tmp_path_factory.mktemp("native")
     exe = d / "native_host"
     subprocess.run([cc, "-O1", "-o", str(exe), str(SRC), "-ldl"], check=True)
-    fmu = FMU_DIR / "ClosedLoop.fmu"
+    fmu = layout.fmu_dir() / "ClosedLoop.fmu"
     md = read_model_description(str(fmu))
     unz = extract(str(fmu), str(d / "cl"))
     vrs = {v.name: v.valueReference for v in md.modelVariables}
@@ -77,7 +77,7 @@ def test_c_host_computes_what_fmpy_computes(host, fast_path):
 def test_c_host_gets_the_fast_path(host, fast_path, tmp_path):
     """An FMU loaded directly by the C host: the shim finds its Python slave (or not, when off)."""
     exe, lib, _, _, _ = host
-    fmu = FMU_DIR / "Manipulator3DOF.fmu"
+    fmu = layout.fmu_dir() / "Manipulator3DOF.fmu"
     md = read_model_description(str(fmu))
     unz = extract(str(fmu), str(tmp_path / "plant"))
     env = {"PATH": os.environ.get("PATH", "/usr/bin:/bin"), "LD_PRELOAD": str(lib),

@@ -11,14 +11,14 @@ import pyarrow.parquet as pq
 import pytest
 
 from ftmanip import ssp, sweep
-from ftmanip.build import SSP_DIR
+from ftmanip import layout
 from ftmanip.plant import Plant, PlantParams
 from ftmanip.scenarios import CORRECTED, ROBUST
 from ftmanip.studies import FRICTION
 from ftmanip.systems import ENCODER, SYSTEMS, Component, with_params, with_sensor
 
 TWO = f"""
-systems = ["{SSP_DIR / 'Manipulator_corrected.ssp'}", "{SSP_DIR / 'Manipulator_baseline.ssp'}"]
+systems = ["{layout.ssp_dir() / 'Manipulator_corrected.ssp'}", "{layout.ssp_dir() / 'Manipulator_baseline.ssp'}"]
 stop_time = 0.4
 window = [0.3, 0.4]
 samples = 1

@@ -9,7 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from ftmanip.build import FMU_DIR, FMU_NAMES, fmu_path
+from ftmanip import layout
+from ftmanip.build import FMU_NAMES, fmu_path
 from ftmanip.fmi import _guard
 from ftmanip.fmi.build import build_fmu, compute_build_id, default_package_dir, runtime_closure
 
@@ -20,7 +21,7 @@ TOOLING = ("master/", "sweep.py", "report.py", "cli.py", "build.py", "fmi/build.
 
 
 def scripts():
-    return [FMU_DIR / n / f"{n}.py" for n in FMU_NAMES]
+    return [layout.fmu_dir() / n / f"{n}.py" for n in FMU_NAMES]
 
 
 def test_the_runtime_is_exactly_what_the_fmus_import():
@@ -36,7 +37,7 @@ def test_the_runtime_imports_no_tooling_module():
 
 def test_a_slave_script_importing_the_tooling_is_refused_at_build(tmp_path):
     script = tmp_path / "Bad.py"
-    script.write_text((FMU_DIR / "ReferenceTrajectory" / "ReferenceTrajectory.py").read_text()
+    script.write_text((layout.fmu_dir() / "ReferenceTrajectory" / "ReferenceTrajectory.py").read_text()
                       + "\ndef _later():\n    from ftmanip import sweep  # noqa: F401\n")
     with pytest.raises(OSError, match=r"^Bad.py imports ftmanip modules that FMUs do not carry \(.*\bsweep\.py\b"):
         build_fmu(script, tmp_path / "out")

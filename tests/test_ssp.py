@@ -13,7 +13,8 @@ from fmpy.ssp.ssd import read_ssd  # noqa: E402
 from lxml import etree  # noqa: E402
 
 from ftmanip import ssp  # noqa: E402
-from ftmanip.build import FMU_DIR, SSP_DIR, build_all  # noqa: E402
+from ftmanip import layout  # noqa: E402
+from ftmanip.build import build_all  # noqa: E402
 from ftmanip.systems import FMU_NAMES, SYSTEMS  # noqa: E402
 
 CORRECTED = SYSTEMS["Manipulator_corrected"]
@@ -32,13 +33,13 @@ def test_sources_are_current(tmp_path):
     assert written
     for p in written:
         rel = p.relative_to(tmp_path)
-        assert (SSP_DIR / rel).read_bytes() == p.read_bytes(), f"ssp/{rel} is stale: run python -m ftmanip.ssp"
+        assert (layout.ssp_dir() / rel).read_bytes() == p.read_bytes(), f"ssp/{rel} is stale: run python -m ftmanip.ssp"
 
 
-SOURCES = sorted(SSP_DIR.glob("*/SystemStructure.ssd")) + sorted(SSP_DIR.glob("*/resources/*.ssv"))
+SOURCES = sorted(layout.ssp_dir().glob("*/SystemStructure.ssd")) + sorted(layout.ssp_dir().glob("*/resources/*.ssv"))
 
 
-@pytest.mark.parametrize("path", SOURCES, ids=lambda p: str(p.relative_to(SSP_DIR)))
+@pytest.mark.parametrize("path", SOURCES, ids=lambda p: str(p.relative_to(layout.ssp_dir())))
 def test_sources_match_the_xsd(path):
     assert len(SOURCES) == sum(1 + len(s.components) for s in SYSTEMS.values())
     xsd = "SystemStructureDescription.xsd" if path.suffix == ".ssd" else "SystemStructureParameterValues.xsd"
@@ -49,14 +50,14 @@ def test_sources_match_the_xsd(path):
 @pytest.mark.parametrize("system", SYSTEMS.values(), ids=lambda s: s.name)
 def test_system_parameters_cover_every_fmu_parameter(system, archives):
     for comp, params in system.parameters().items():
-        md = read_model_description(str(FMU_DIR / f"{system.fmus()[comp]}.fmu"))
+        md = read_model_description(str(layout.fmu_dir() / f"{system.fmus()[comp]}.fmu"))
         assert set(params) == {v.name for v in md.modelVariables if v.causality == "parameter"}, comp
 
 
 def test_every_fmu_is_in_some_system():
     from ftmanip.build import FMU_NAMES as BUILT
 
-    folders = sorted(p.parent.name for p in FMU_DIR.glob("*/*.py") if p.stem == p.parent.name)
+    folders = sorted(p.parent.name for p in layout.fmu_dir().glob("*/*.py") if p.stem == p.parent.name)
     assert sorted(BUILT) == folders and set(BUILT) - set(FMU_NAMES) == {"ClosedLoop"}
 
 

@@ -12,11 +12,11 @@ import numpy as np
 import pytest
 from fmpy.util import read_csv
 
-from ftmanip.build import FMU_DIR, SSP_DIR
+from ftmanip import layout
 from test_generic_master import REFERENCE_FMUS, require
 
-CORRECTED = SSP_DIR / "Manipulator_corrected.ssp"
-BASELINE = SSP_DIR / "Manipulator_baseline.ssp"
+CORRECTED = layout.ssp_dir() / "Manipulator_corrected.ssp"
+BASELINE = layout.ssp_dir() / "Manipulator_baseline.ssp"
 
 
 def ftmanip(*args, cwd=None, timeout=300):
@@ -36,7 +36,7 @@ def test_replacing_the_controller_equals_the_baseline_ssp(built, tmp_path):
     """Our corrected SSP with the baseline FMU swapped in is ssp/Manipulator_baseline.ssp: the
     parameters the new FMU declares are kept (the shared observer, hold and limits), the rest are
     listed, and the results are identical."""
-    r = ftmanip("run", CORRECTED, "--replace", f"controller={FMU_DIR / 'ComputedTorqueController.fmu'}",
+    r = ftmanip("run", CORRECTED, "--replace", f"controller={layout.fmu_dir() / 'ComputedTorqueController.fmu'}",
                 "--stop-time", "1", "--output", tmp_path / "swapped.csv")
     assert r.returncode == 0, r.stderr
     assert "parameter(s) of the old component not bound" in r.stderr and "beta0" in r.stderr

@@ -18,7 +18,7 @@ import pytest
 
 from ftmanip import sweep
 from ftmanip.cluster import local_cluster
-from ftmanip.build import SSP_DIR
+from ftmanip import layout
 
 BIN = Path(sys.executable).parent
 SPEC = """
@@ -178,9 +178,9 @@ def test_a_sample_equals_the_same_run_by_hand(built, tmp_path):
 
     spec = sweep.load_spec(write_spec(tmp_path, samples=1))
     s = sweep.samples(spec)[1]
-    row = sweep.run_sample(s, str(SSP_DIR / "Manipulator_corrected.ssp"), spec.stop_time, spec.window, spec.tolerance)
+    row = sweep.run_sample(s, str(layout.ssp_dir() / "Manipulator_corrected.ssp"), spec.stop_time, spec.window, spec.tolerance)
     sweep.release()
-    r = simulate(SSP_DIR / "Manipulator_corrected.ssp", stop_time=spec.stop_time,
+    r = simulate(layout.ssp_dir() / "Manipulator_corrected.ssp", stop_time=spec.stop_time,
                  overrides=[Override(*k.split(".", 1), repr(v), "test") for k, v in s["set"].items()],
                  warn=lambda _: None)
     e = metrics.errors(r)["tracking"]
@@ -378,7 +378,7 @@ def test_a_table_that_does_not_match_is_not_resumed(built, tmp_path, monkeypatch
     elif case == "unknown system":
         rows = [_row(0, system="Other")]
     elif case == "replaced SSP":
-        shutil.copy(SSP_DIR / "Manipulator_corrected.ssp", tmp_path / "mine.ssp")
+        shutil.copy(layout.ssp_dir() / "Manipulator_corrected.ssp", tmp_path / "mine.ssp")
         ssp, rows = "mine.ssp", [_row(0, system="mine")]
     elif case == "huge declared size":
         monkeypatch.setattr(sweepspec, "MAX_TABLE_BYTES", 10_000)
@@ -394,7 +394,7 @@ def test_a_table_that_does_not_match_is_not_resumed(built, tmp_path, monkeypatch
         meta = {k: v for k, v in t.schema.metadata.items() if k != sweepspec.INPUTS_KEY}
         pq.write_table(t.replace_schema_metadata(meta), out)
     elif case == "replaced SSP":  # another system under the same path
-        shutil.copy(SSP_DIR / "Manipulator_baseline.ssp", tmp_path / "mine.ssp")
+        shutil.copy(layout.ssp_dir() / "Manipulator_baseline.ssp", tmp_path / "mine.ssp")
     elif case == "not parquet":
         out.write_bytes(b"PAR1 but not really")
     before = out.read_bytes()
@@ -427,7 +427,7 @@ def test_a_matching_table_is_resumed_as_it_is(built, tmp_path, monkeypatch, caps
 def test_outputs_and_options_are_checked_before_the_run(built, tmp_path, monkeypatch, capsys, args, message):
     from ftmanip import cli
 
-    shutil.copy(SSP_DIR / "Manipulator_corrected.ssp", tmp_path / "mine.ssp")
+    shutil.copy(layout.ssp_dir() / "Manipulator_corrected.ssp", tmp_path / "mine.ssp")
     (tmp_path / "out.csv").mkdir()
     (tmp_path / "tmp").mkdir()
     spec = tmp_path / "spec.toml"
@@ -454,7 +454,7 @@ def tiny_checkout(built, tmp_path):
     (root / "docs").mkdir(parents=True)
     (root / "studies").mkdir()
     for d in ("fmus", "ssp"):
-        (root / d).symlink_to(SSP_DIR.parent / d)
+        (root / d).symlink_to(layout.ssp_dir().parent / d)
     (root / "studies" / "tiny.toml").write_text('samples = 1\nstop_time = 0.05\n[[factor]]\nvariable = "plant.m1"\n'
                                                 'grid = [1.0, 1.1]\n')
     (root / "docs" / "tiny.md").write_text("<!-- ftmanip docs: sweep studies/tiny.toml -->\nstale\n<!-- end -->\n"

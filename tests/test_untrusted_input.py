@@ -20,10 +20,10 @@ from pathlib import Path
 
 import pytest
 
-from ftmanip.build import SSP_DIR
+from ftmanip import layout
 from ftmanip.systems import FMU_NAMES
 
-CORRECTED = SSP_DIR / "Manipulator_corrected.ssp"
+CORRECTED = layout.ssp_dir() / "Manipulator_corrected.ssp"
 FTMANIP = [sys.executable, "-m", "ftmanip.cli"]
 PREVIOUS = "previous results, must survive\n"
 

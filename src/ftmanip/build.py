@@ -3,7 +3,7 @@
 Built files are not committed; they are rebuilt whenever their sources change: an FMU is stale if
 the ftmanip runtime it bundles (``ftmanip.fmi._guard.FTMANIP_RUNTIME``), its slave script or its
 status shim differ from the package's.  In an installed wheel the root is the workspace of
-``ftmanip.layout``.
+``ftmanip.layout``, which also says where every source and built file is.
 """
 
 from __future__ import annotations
@@ -12,6 +12,7 @@ import zipfile
 from pathlib import Path
 
 from . import layout
+from .layout import fmu_path
 from .ssp import build_ssps, validate_ssp
 from .systems import FMU_NAMES as COMPONENT_FMUS
 
@@ -20,24 +21,10 @@ from .systems import FMU_NAMES as COMPONENT_FMUS
 FMU_NAMES = (*COMPONENT_FMUS, "ClosedLoop")
 
 
-def __getattr__(name):  # the checkout's folders, looked up when asked (ftmanip.layout)
-    if name == "FMU_DIR":
-        return layout.fmu_dir()
-    if name == "SSP_DIR":
-        return layout.ssp_dir()
-    if name == "ROOT":
-        return layout.root()
-    raise AttributeError(name)
-
-
 def _require_checkout():
     src = layout.fmu_dir() / FMU_NAMES[0] / f"{FMU_NAMES[0]}.py"
     if not src.is_file():
         raise OSError(f"{src.parent}: FMU sources not found (ftmanip build needs a source checkout)")
-
-
-def fmu_path(name: str) -> Path:
-    return layout.fmu_dir() / f"{name}.fmu"
 
 
 def fmu_is_current(name: str) -> bool:

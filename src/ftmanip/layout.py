@@ -15,7 +15,10 @@ this order:
    checked as in a checkout (an FMU's build id, slave script and status shim; an SSP's inputs
    digest) before use.
 
-Library functions take explicit paths where it matters; the rest asks :func:`root`.
+Library functions take explicit paths where it matters; the rest asks :func:`root` or the folders and
+built files below it (:func:`fmu_dir`, :func:`ssp_dir`, :func:`fmu_path`, :func:`ssp_path`), each
+time (the root can change between calls: ``$FTMANIP_ROOT``, the current folder): no module keeps a
+copy.
 """
 
 from __future__ import annotations
@@ -102,11 +105,23 @@ def workspace() -> Path:
 
 
 def fmu_dir() -> Path:
+    """``fmus/``: the FMU sources ``<Name>/`` and the built ``<Name>.fmu``."""
     return root() / "fmus"
 
 
 def ssp_dir() -> Path:
+    """``ssp/``: the SSD and SSV sources ``<System>/`` and the built ``<System>.ssp``."""
     return root() / "ssp"
+
+
+def fmu_path(name: str) -> Path:
+    """The built FMU ``name`` (``Manipulator3DOF``)."""
+    return fmu_dir() / f"{name}.fmu"
+
+
+def ssp_path(system) -> Path:
+    """The built archive of a system (a ftmanip.systems.SystemDescription or its name)."""
+    return ssp_dir() / f"{getattr(system, 'name', system)}.ssp"
 
 
 def stored_digest(path) -> str | None:

@@ -10,8 +10,6 @@ the controller's states advance by h.  This is exactly the order the co-simulati
 from __future__ import annotations
 
 import math
-import sys
-import time
 
 from .adrc import ADRCController
 from .baseline import ComputedTorqueController, ComputedTorquePIDController
@@ -19,40 +17,12 @@ from .controller import FiniteTimeController
 from .dynamics import ManipulatorModel
 from .encoder import Encoder
 from .plant import Plant
+from .progress import Progress
 from .results import Recorder
 from .scenarios import Scenario
 from .systems import SystemDescription, closed_loop
 from .trajectory import Trajectory
 from .validation import check_recording, positive, sampling
-
-
-class Progress:
-    """A one-line progress indication on stderr for runs longer than a second or two."""
-
-    def __init__(self, total: float, enabled: bool = True, stream=None):
-        stream = sys.stderr if stream is None else stream  # the current one (tests swap it)
-        self.total = total
-        self.enabled = enabled and stream is not None and stream.isatty()
-        self.stream = stream
-        self.t0 = time.perf_counter()
-        self.last = self.t0
-
-    def __call__(self, t: float):
-        if not self.enabled:
-            return
-        now = time.perf_counter()
-        if now - self.last < 0.25:
-            return
-        self.last = now
-        frac = min(t / self.total, 1.0) if self.total > 0 else 1.0
-        bar = "#" * int(30 * frac)
-        self.stream.write(f"\r[{bar:<30}] {100 * frac:5.1f}%  t = {t:7.3f} s  {now - self.t0:6.1f} s wall")
-        self.stream.flush()
-
-    def close(self):
-        if self.enabled:
-            self.stream.write("\n")
-            self.stream.flush()
 
 
 class Diverged(ArithmeticError):

@@ -27,7 +27,7 @@ from xml.sax.saxutils import quoteattr
 
 from . import layout
 from .files import atomic_path
-from .layout import DIGEST_PREFIX, stored_digest
+from .layout import DIGEST_PREFIX, ssp_path, stored_digest  # noqa: F401 (ssp_path: also ftmanip.ssp.ssp_path)
 from .systems import SYSTEMS
 
 SSD = "SystemStructure.ssd"
@@ -103,11 +103,6 @@ def write_sources(dest=None) -> list[Path]:
         p.write_bytes(data)
         paths.append(p)
     return paths
-
-
-def ssp_path(system) -> Path:
-    """The built archive of a system (a SystemDescription or its name)."""
-    return layout.ssp_dir() / f"{getattr(system, 'name', system)}.ssp"
 
 
 # --- archives ----------------------------------------------------------------------------------

@@ -64,15 +64,15 @@ def write_table(readme: Path, table: str) -> bool:
 
 
 def reference_path(name: str) -> Path:
-    from ftmanip.build import FMU_DIR
+    from ftmanip import layout
 
-    return FMU_DIR / name / f"{name}_ref.csv"
+    return layout.fmu_dir() / name / f"{name}_ref.csv"
 
 
 def input_path(name: str) -> Path:
-    from ftmanip.build import FMU_DIR
+    from ftmanip import layout
 
-    return FMU_DIR / name / f"{name}_in.csv"
+    return layout.fmu_dir() / name / f"{name}_in.csv"
 
 
 def write_references(name: str, fmu, recordings: dict | None = None) -> list[Path]:
@@ -92,9 +92,9 @@ def write_references(name: str, fmu, recordings: dict | None = None) -> list[Pat
 
 
 def readme_path(name: str) -> Path:
-    from ftmanip.build import FMU_DIR
+    from ftmanip import layout
 
-    return FMU_DIR / name / "readme.md"
+    return layout.fmu_dir() / name / "readme.md"
 
 
 def main(argv=None) -> int:

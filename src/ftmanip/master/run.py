@@ -6,7 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..interrupt import Deferred, name as signal_name
-from ..reference import Progress
+from ..progress import Progress
 from ..validation import check_recording, positive, sampling
 from .algorithm import GAUSS_SEIDEL, FixedStepAlgorithm, FMUError, Slave, dependency_order
 from .recorder import OutputRecorder
@@ -165,6 +165,6 @@ def describe(ssp, replace=None, overrides=(), no_feedthrough=()) -> str:
 
 
 def default_ssp() -> Path:
-    from ..build import SSP_DIR
+    from ..layout import ssp_dir
 
-    return SSP_DIR / "Manipulator_corrected.ssp"
+    return ssp_dir() / "Manipulator_corrected.ssp"
