@@ -16,7 +16,7 @@ from ftmanip.fmi.build import build_fmu, compute_build_id, default_package_dir, 
 
 PKG = default_package_dir()
 RUNTIME = set(_guard.FTMANIP_RUNTIME)
-TOOLING = ("master/", "sweep.py", "report.py", "cli.py", "build.py", "fmi/build.py", "fmi/validate.py",
+TOOLING = ("master/", "sweep/", "progress.py", "report.py", "cli.py", "build.py", "fmi/build.py", "fmi/validate.py",
            "crosscheck.py", "studies.py", "plot.py", "ssp.py", "external.py", "reference.py", "native.py")
 
 
@@ -39,7 +39,7 @@ def test_a_slave_script_importing_the_tooling_is_refused_at_build(tmp_path):
     script = tmp_path / "Bad.py"
     script.write_text((layout.fmu_dir() / "ReferenceTrajectory" / "ReferenceTrajectory.py").read_text()
                       + "\ndef _later():\n    from ftmanip import sweep  # noqa: F401\n")
-    with pytest.raises(OSError, match=r"^Bad.py imports ftmanip modules that FMUs do not carry \(.*\bsweep\.py\b"):
+    with pytest.raises(OSError, match=r"^Bad.py imports ftmanip modules that FMUs do not carry \(.*\bsweep/__init__\.py\b"):
         build_fmu(script, tmp_path / "out")
 
 
@@ -48,7 +48,7 @@ def test_an_edit_of_the_tooling_leaves_the_build_id_and_one_of_the_runtime_chang
     shutil.copytree(PKG, pkg, ignore=shutil.ignore_patterns("__pycache__", "*.so"))
     before = compute_build_id(pkg)
     assert before == compute_build_id(PKG)
-    for rel in ("master/run.py", "sweep.py", "report.py", "cli.py", "build.py"):
+    for rel in ("master/run.py", "sweep/execution.py", "report.py", "cli.py", "build.py", "progress.py"):
         with open(pkg / rel, "a") as f:
             f.write("\n# an edit\n")
     assert compute_build_id(pkg) == before

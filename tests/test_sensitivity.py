@@ -142,7 +142,7 @@ def test_ftmanip_plot_of_a_design_table_draws_the_indices(tmp_path, monkeypatch)
             e = 10.0 ** (-3 - s["factors"]["x1"] * (2 if name == "a" else 1))
             rows.append({"system": name, "id": s["id"], "status": "ok", "tracking_max": e, "success": True,
                          **{f"factor: {k}": v for k, v in s["factors"].items()}})
-    monkeypatch.setattr(sweep, "build_ids", lambda ssp: {})  # no SSPs here
+    monkeypatch.setattr(sweep.storage, "build_ids", lambda ssp: {})  # no SSPs here
     table = tmp_path / "s.parquet"
     sweep.write_table(rows, table, sp, sources={})  # no SSPs to digest here
     written = plot_sweep(table, tmp_path / "fig")
@@ -151,3 +151,18 @@ def test_ftmanip_plot_of_a_design_table_draws_the_indices(tmp_path, monkeypatch)
     assert [p.name for p in only_b if "sensitivity" in p.name] == ["b_sensitivity.png"]
     res = sensitivity.indices(sp, rows)
     assert res["a"]["mu_star"][0] == pytest.approx(2 * res["b"]["mu_star"][0]) and res["a"]["mu_star"][1] == 0.0
+
+
+@pytest.mark.parametrize("method, samples", [("sobol", 8), ("sobol", 4), ("morris", 3), ("morris", 5)])
+@pytest.mark.parametrize("factors", [1, 3])
+def test_the_spec_counts_the_rows_of_its_design(tmp_path, method, samples, factors):
+    """Spec.count (which the limits and the docs use, without drawing) is the length of the design
+    SALib draws: N (D + 2) for Saltelli's without second-order terms, r (D + 1) for Morris's; a
+    single-level grid (a setting) adds no dimension."""
+    body = "".join(f'[[factor]]\nname = "f{i}"\nvariable = "plant.m{i + 1}"\nuniform = [0.9, 1.1]\n'
+                   for i in range(factors))
+    path = tmp_path / "s.toml"
+    path.write_text(f'method = "{method}"\nsamples = {samples}\n' + body
+                    + '[[factor]]\nname = "set"\nvariable = "plant.m3"\ngrid = [1.0]\n' * (factors < 3))
+    sp = sweep.load_spec(path)
+    assert sp.count() == len(sweep.design(sp)) == len(sweep.samples(sp, base={}))

@@ -363,7 +363,7 @@ def _row(i, **kw):
 ])
 def test_a_table_that_does_not_match_is_not_resumed(built, tmp_path, monkeypatch, capsys, case, message):
     """Refused in one line before any sample runs, the table left as it was."""
-    from ftmanip import sweepspec
+    from ftmanip.sweep import storage
 
     ssp = "Manipulator_corrected"
     rows = [_row(0), _row(1)]
@@ -381,7 +381,7 @@ def test_a_table_that_does_not_match_is_not_resumed(built, tmp_path, monkeypatch
         shutil.copy(layout.ssp_dir() / "Manipulator_corrected.ssp", tmp_path / "mine.ssp")
         ssp, rows = "mine.ssp", [_row(0, system="mine")]
     elif case == "huge declared size":
-        monkeypatch.setattr(sweepspec, "MAX_TABLE_BYTES", 10_000)
+        monkeypatch.setattr(storage, "MAX_TABLE_BYTES", 10_000)
         rows = [_row(0, note="x" * 50_000)]
     text = _resumable(tmp_path, rows, ssp) if case != "no id column" else None
     out = tmp_path / "out.parquet"
@@ -391,7 +391,7 @@ def test_a_table_that_does_not_match_is_not_resumed(built, tmp_path, monkeypatch
         pq.write_table(t.drop(["id"]).replace_schema_metadata(t.schema.metadata), out)
     elif case == "older table":
         t = pq.read_table(out)
-        meta = {k: v for k, v in t.schema.metadata.items() if k != sweepspec.INPUTS_KEY}
+        meta = {k: v for k, v in t.schema.metadata.items() if k != storage.INPUTS_KEY}
         pq.write_table(t.replace_schema_metadata(meta), out)
     elif case == "replaced SSP":  # another system under the same path
         shutil.copy(layout.ssp_dir() / "Manipulator_baseline.ssp", tmp_path / "mine.ssp")
@@ -574,7 +574,7 @@ cluster = local_cluster(1, sys.argv[2])
 try:
     with Client(cluster) as c:
         print(c.submit(lambda: __import__("ftmanip.sweep").sweep.__file__).result() ==
-              ftmanip.__file__.replace("__init__.py", "sweep.py"))
+              ftmanip.__file__.replace("__init__.py", "sweep/__init__.py"))
 finally:
     cluster.close()
 s.freeInstance()

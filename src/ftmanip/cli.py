@@ -261,12 +261,13 @@ def _write(result, path, plot_dir, record=None, commit=None):
 
 
 def _print_summary(result):
-    from .metrics import THRESHOLDS, summarize
+    from .metrics import THRESHOLDS, WINDOWS, summarize
 
     s = summarize(result)
     fmt = lambda v: "not reached" if v is None else f"{v:.3f} s"  # noqa: E731
-    tail = ("run shorter than 8.5 s" if result["time"][-1] < 8.5 else
-            "max |x - xd| for t >= 8.5 s: " + ", ".join(f"{e:.2e}" for e in s.tracking_max))
+    t0 = WINDOWS.tracking
+    tail = (f"run shorter than {t0:g} s" if result["time"][-1] < t0 else
+            f"max |x - xd| for t >= {t0:g} s: " + ", ".join(f"{e:.2e}" for e in s.tracking_max))
     print(f"converged (thresholds {THRESHOLDS}, held to the end): Ta {fmt(s.Ta)}, Tc {fmt(s.Tc)}, "
           f"Ttol {fmt(s.Ttol)}; {tail}")
 
@@ -417,7 +418,9 @@ def cmd_run(a):
         if late.signum is not None:  # after the results were in place: they are complete
             raise CliError(f"interrupted by {signal_name(late.signum)} after {out} was written",
                            exit_code(late.signum))
-    if {"plant.x[1]", "plant.v[1]", "trajectory.xd[1]", "controller.v_hat[1]"} <= set(result.dtype.names):
+    from .systems import SIGNALS as S
+
+    if all(S.has(result, v) for v in (S.x, S.v, S.xd, S.v_hat)):
         _print_summary(result)  # the manipulator's signals are there (not when a component is swapped for another)
 
 

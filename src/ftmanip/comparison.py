@@ -37,14 +37,15 @@ def _joints(rows, key, spec) -> str:
 
 def table(spec, rows: list) -> str:
     """Markdown: per system, medians of the convergence times and the command's activity."""
-    from .sweep import system_name
+    from .metrics import WINDOWS
+    from .sweep.spec import system_name
 
     first = system_name(spec.systems[0])
     by = {system_name(p): [] for p in spec.systems}
     for r in rows:
         if r.get("status") == "ok":
             by.setdefault(r.get("system") or first, []).append(r)
-    lines = ["Convergence and command activity (medians over the samples that ran; u from t = 0.25 s on; "
+    lines = [f"Convergence and command activity (medians over the samples that ran; u from t = {WINDOWS.command:g} s on; "
              "joints 1 / 2 / 3):", "",
              "| system | Ttol (s) | T 1e-3 (s) | peak abs(u) | RMS u | total variation of u per s "
              "| share of the window at a limit |", "|---|---|---|---|---|---|---|"]

@@ -39,6 +39,7 @@ import numpy as np
 
 from .validation import sampling
 from .results import Recorder
+from .systems import SIGNALS
 
 
 def _import(module: str, pip: str):
@@ -272,7 +273,7 @@ VARIANTS = {"fmpy": (run_fmpy_ssp, {}),
             "libcosim": (run_libcosim, {}), "ecos": (run_ecos, {})}
 
 
-def difference(a, b, signals=("plant.x", "plant.v", "controller.u")):
+def difference(a, b, signals=(SIGNALS.x, SIGNALS.v, SIGNALS.u)):
     """{signal: max |a - b|} over the rows with common times and the columns both have (signal =
     column prefix, e.g. "plant.x" covers plant.x[1..3])."""
     ta, tb = np.round(a["time"], 9), np.round(b["time"], 9)
@@ -309,7 +310,7 @@ def _compare(ssp, stop_time, step, output_interval, engines, stream):
         runner, kwargs = VARIANTS[name]
         r = runner(ssp, stop_time, step, output_interval, **kwargs)
         results[name] = (_time.perf_counter() - t, {algo: difference(r, ref) for algo, ref in refs.items()})
-    sigs, short = ("plant.x", "plant.v", "controller.u"), {GAUSS_SEIDEL: "GS", JACOBI: "J"}
+    sigs, short = (SIGNALS.x, SIGNALS.v, SIGNALS.u), {GAUSS_SEIDEL: "GS", JACOBI: "J"}
     print(f"{Path(ssp).name}: {stop_time:g} s, output every {output_interval:g} s; max abs(engine - ftmanip) "
           "of x, v, u (u: the command applied from t on)\n", file=stream)
     heads = [f"d{s.split('.')[1]} {short[a]}" for a in refs for s in sigs]
@@ -323,7 +324,8 @@ def _compare(ssp, stop_time, step, output_interval, engines, stream):
 def main(argv=None):
     import argparse
 
-    from .build import SSP_DIR, build_all
+    from . import layout
+    from .build import build_all
 
     p = argparse.ArgumentParser(prog="python -m ftmanip.external", description=compare.__doc__)
     p.add_argument("ssp", nargs="?", help="default: ssp/Manipulator_corrected.ssp (built if needed)")
@@ -334,7 +336,7 @@ def main(argv=None):
     a = p.parse_args(argv)
     if a.ssp is None:
         list(build_all())
-        a.ssp = SSP_DIR / "Manipulator_corrected.ssp"
+        a.ssp = layout.ssp_dir() / "Manipulator_corrected.ssp"
     compare(a.ssp, a.stop_time, a.step, a.output_interval, [e for e in a.engines.split(",") if e])
 
 

@@ -1,7 +1,9 @@
 """Convergence times and the targets of the corrected scenario, computed from a result.
 
 "Converged at T" means: the error is at or below the threshold at every recorded sample from T
-to the end of the run, and at least ``hold`` seconds of run remain after T.
+to the end of the run, and at least ``hold`` seconds of run remain after T.  The signals are
+found by their names in the system description (ftmanip.systems.Signals), the windows the errors
+are measured on are :data:`WINDOWS` (for ``ftmanip run``, the sweeps, the studies and the docs).
 """
 
 from __future__ import annotations
@@ -11,21 +13,38 @@ from dataclasses import dataclass
 import numpy as np
 
 from .results import vector
+from .systems import SIGNALS
 
 # thresholds for the paper's Ta, Tc, Ttol (same as the targets of the corrected scenario)
 THRESHOLDS = {"Ta": 1.0, "Tc": 0.5, "Ttol": 1e-2}
 HOLD = 1.0
 
 
-def errors(result) -> dict:
+@dataclass(frozen=True)
+class Windows:
+    """Where each error is measured: from ``start`` (s) to the end of the run, after the time the
+    paper's figures show it converging (Ta ~ 1 s, Tc ~ 4.2 s, Ttol ~ 8.5 s)."""
+
+    tracking: float = 8.5      # max |x - xd| (and a sweep's default window)
+    velocity: float = 5.0      # max |v_hat - v|, after the velocity observer's Tc
+    disturbance: float = 2.0   # mean |taud_hat - tau_d|, after the disturbance observer's Ta
+    command: float = 0.25      # the command's statistics, after the start-up hold (16)
+
+
+WINDOWS = Windows()
+
+
+def errors(result, signals=SIGNALS) -> dict:
     """Per-sample (n, 3) error arrays: tracking, velocity observer, disturbance observer (the
-    last only for a controller that estimates the disturbance)."""
+    last only for a controller that estimates the disturbance); ``signals``: the system's
+    names (ftmanip.systems.SystemDescription.signals)."""
+    s = signals
     out = {
-        "tracking": np.abs(vector(result, "plant.x") - vector(result, "trajectory.xd")),
-        "velocity": np.abs(vector(result, "controller.v_hat") - vector(result, "plant.v")),
+        "tracking": np.abs(vector(result, s.x) - vector(result, s.xd)),
+        "velocity": np.abs(vector(result, s.v_hat) - vector(result, s.v)),
     }
-    if "controller.taud_hat[1]" in result.dtype.names:
-        out["disturbance"] = np.abs(vector(result, "controller.taud_hat") - vector(result, "plant.tau_d"))
+    if s.has(result, s.taud_hat):
+        out["disturbance"] = np.abs(vector(result, s.taud_hat) - vector(result, s.tau_d))
     return out
 
 
@@ -48,18 +67,18 @@ class Summary:
     Ta: float | None
     Tc: float | None
     Ttol: float | None
-    tracking_max: list          # max |x - x_d| on [8.5, end] per joint
-    velocity_max: list          # max |v_hat - v| on [5, end]
-    disturbance_mean: list | None  # mean |taud_hat - tau_d| on [2, end] (None: no estimate)
+    tracking_max: list          # max |x - x_d| on [WINDOWS.tracking, end] per joint
+    velocity_max: list          # max |v_hat - v| on [WINDOWS.velocity, end]
+    disturbance_mean: list | None  # mean |taud_hat - tau_d| on [WINDOWS.disturbance, end] (None: no estimate)
 
     def meets_targets(self) -> bool:
         return (max(self.tracking_max) <= 1e-2 and max(self.velocity_max) <= 0.5
                 and (self.disturbance_mean is None or max(self.disturbance_mean) <= 1.0))
 
 
-def summarize(result) -> Summary:
+def summarize(result, signals=SIGNALS) -> Summary:
     t = result["time"]
-    e = errors(result)
+    e = errors(result, signals)
 
     def window(name, t0, op):
         if name not in e:
@@ -71,18 +90,18 @@ def summarize(result) -> Summary:
         Ta=converged_time(t, e["disturbance"], THRESHOLDS["Ta"]) if "disturbance" in e else None,
         Tc=converged_time(t, e["velocity"], THRESHOLDS["Tc"]),
         Ttol=converged_time(t, e["tracking"], THRESHOLDS["Ttol"]),
-        tracking_max=window("tracking", 8.5, np.max),
-        velocity_max=window("velocity", 5.0, np.max),
-        disturbance_mean=window("disturbance", 2.0, np.mean),
+        tracking_max=window("tracking", WINDOWS.tracking, np.max),
+        velocity_max=window("velocity", WINDOWS.velocity, np.max),
+        disturbance_mean=window("disturbance", WINDOWS.disturbance, np.mean),
     )
 
 
-def command_stats(result, t0: float = 0.0) -> dict:
+def command_stats(result, t0: float = 0.0, signals=SIGNALS) -> dict:
     """Per joint, over t >= t0: peak |u|, RMS u, and the total variation of u per second
     (sum |u_{k+1} - u_k| / duration, a chattering measure: large when u switches)."""
     t = result["time"]
     m = t >= t0
-    u = vector(result, "controller.u")[m]
+    u = vector(result, signals.u)[m]
     duration = float(t[m][-1] - t[m][0]) if m.sum() > 1 else float("nan")
     return {"peak": np.abs(u).max(axis=0).tolist(), "rms": np.sqrt((u ** 2).mean(axis=0)).tolist(),
             "tv_per_s": (np.abs(np.diff(u, axis=0)).sum(axis=0) / duration).tolist()}

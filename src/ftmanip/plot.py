@@ -15,6 +15,7 @@ from matplotlib.figure import Figure
 
 from ftmanip.files import atomic_path
 from ftmanip.results import read_csv, vector
+from ftmanip.systems import SIGNALS as S
 
 DPI = 120
 FIGSIZE = (10, 7)
@@ -78,9 +79,9 @@ def plot_results(csv_or_result, out_dir, prefix: str = "", limits: dict | None =
     out.mkdir(parents=True, exist_ok=True)
     t = np.asarray(res["time"], dtype=float)
     V = lambda name: vector(res, name)  # noqa: E731
-    x, xd, v, v_hat = V("plant.x"), V("trajectory.xd"), V("plant.v"), V("controller.v_hat")
-    tau_d, u, tau = V("plant.tau_d"), V("controller.u"), V("controller.tau")
-    has_estimate = "controller.taud_hat[1]" in res.dtype.names  # the baseline controller has none
+    x, xd, v, v_hat = V(S.x), V(S.xd), V(S.v), V(S.v_hat)
+    tau_d, u, tau = V(S.tau_d), V(S.u), V(S.tau)
+    has_estimate = S.has(res, S.taud_hat)  # the baseline controller has none
 
     est = {"color": "C1", "ls": "--"}   # estimates / references: dashed orange
     true = {"color": "C0"}
@@ -102,7 +103,7 @@ def plot_results(csv_or_result, out_dir, prefix: str = "", limits: dict | None =
         ]),
         "fig4_disturbance": ("Disturbance estimation (Fig. 4)", [
             ("disturbance", "force", [(tau_d, r"$\tau_d$", true)]
-             + ([(V("controller.taud_hat"), r"$\hat\tau_d$", est)] if has_estimate else []), False),
+             + ([(V(S.taud_hat), r"$\hat\tau_d$", est)] if has_estimate else []), False),
         ]),
         "fig5_tracking": ("Trajectory tracking (Fig. 5)", [
             ("position", "pos", [(x, "$x$", true), (xd, "$x_d$", est)], False),

@@ -80,7 +80,8 @@ def generate(name: str, root: Path, check: bool = False) -> str:
         from .scenarios import CORRECTED
 
         s = metrics.summarize(reference.simulate(CORRECTED))
-        return (f"`Ta {s.Ta:.3f} s, Tc {s.Tc:.3f} s, Ttol {s.Ttol:.3f} s; max |x - xd| for t >= 8.5 s: "
+        return (f"`Ta {s.Ta:.3f} s, Tc {s.Tc:.3f} s, Ttol {s.Ttol:.3f} s; max |x - xd| for t >= "
+                f"{metrics.WINDOWS.tracking:g} s: "
                 f"{', '.join(f'{e:.2e}' for e in s.tracking_max)}`")
     if kind == "sweep":
         from . import sweep

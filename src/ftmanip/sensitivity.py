@@ -33,52 +33,11 @@ import math
 
 import numpy as np
 
-METHODS = ("sobol", "morris")
+from .sweep.sampling import MORRIS_LEVELS, design, problem
+from .sweep.spec import METHODS, system_name
+
 CONF_LEVEL = 0.95
 RESAMPLES = 200
-MORRIS_LEVELS = 4
-
-
-def varied(spec) -> list:
-    """The factors the method varies (the uniform ones), in spec order."""
-    return [f for f in spec.factors if f.kind == "uniform"]
-
-
-def check(spec, where: str) -> None:
-    """ValueError (one line, naming the factor) if ``spec`` cannot be analysed by its method."""
-    for f in spec.factors:
-        if f.kind == "normal" or (f.kind == "grid" and len(f.values) > 1):
-            raise ValueError(f"{where}: factor {f.label!r}: method = {spec.method!r} takes uniform factors "
-                             "(and single-level grid settings) only")
-    if not varied(spec):
-        raise ValueError(f"{where}: method = {spec.method!r} needs at least one uniform factor")
-    if spec.method == "sobol" and spec.samples & (spec.samples - 1):
-        raise ValueError(f"{where}: samples = {spec.samples} is not allowed with method = 'sobol': must be a power "
-                         "of 2 (the base samples of Saltelli's design)")
-
-
-def problem(spec) -> dict:
-    """The SALib problem of the spec's uniform factors."""
-    fs = varied(spec)
-    return {"num_vars": len(fs), "names": [f.label for f in fs], "bounds": [list(f.values) for f in fs]}
-
-
-def design(spec) -> list[dict]:
-    """The method's design: one {factor: value} per sample, in sample-id order (settings of
-    single-level grid factors included)."""
-    p = problem(spec)
-    if spec.method == "sobol":
-        from SALib.sample import sobol
-
-        X = sobol.sample(p, spec.samples, calc_second_order=False, scramble=True, seed=spec.seed)
-    elif spec.method == "morris":
-        from SALib.sample import morris
-
-        X = morris.sample(p, spec.samples, num_levels=MORRIS_LEVELS, seed=spec.seed)
-    else:
-        raise ValueError(f"method = {spec.method!r} is not allowed: must be one of {', '.join(map(repr, METHODS))}")
-    fixed = {f.label: f.values[0] for f in spec.factors if f.kind == "grid"}
-    return [{**fixed, **dict(zip(p["names"], map(float, x)))} for x in X]
 
 
 def log_error(row) -> float | None:
@@ -107,8 +66,6 @@ def indices(spec, rows: list, output=log_error) -> dict:
         "ST_conf" (sobol) or "mu_star", "mu_star_conf", "sigma" (morris): lists per name}};
         a system with missing rows maps to {"n": ..., "missing": count}.
     """
-    from .sweep import system_name
-
     p = problem(spec)
     X = np.array([[pt[n] for n in p["names"]] for pt in design(spec)])
     out = {}
@@ -214,7 +171,7 @@ def spec_of(table):
     import tempfile
     from pathlib import Path
 
-    from .sweep import load_spec
+    from .sweep.spec import load_spec
 
     text = (table.schema.metadata or {}).get(b"ftmanip.sweep.spec", b"").decode()
     if "method" not in text:

@@ -14,7 +14,13 @@ import time
 import numpy as np
 
 from . import metrics, reference
+from .metrics import WINDOWS
+from .results import vector
 from .scenarios import CORRECTED, PAPER, Scenario
+from .systems import SIGNALS as S
+
+# the windows as the tables' headers name them (ftmanip.metrics.WINDOWS)
+_TRACKING, _VELOCITY, _DISTURBANCE = (f"t >= {t:g}" for t in (WINDOWS.tracking, WINDOWS.velocity, WINDOWS.disturbance))
 
 
 def replace_controller(scenario: Scenario, **changes) -> Scenario:
@@ -71,7 +77,7 @@ def error_vs_step(steps=STEPS, scenario: Scenario = CORRECTED, fine: float = 2.5
     max over t of |x - x_fine| against the run at h = ``fine`` (1 ms grid), diverged_at).
     (Cost per step: benchmarks/, not here: a table must not depend on the machine.)"""
     r_fine = run(scenario, step=fine, output_interval=1e-3)[0]
-    x_fine = np.column_stack([r_fine[f"plant.x[{j}]"] for j in (1, 2, 3)])
+    x_fine = vector(r_fine, S.x)
     rows = []
     for h in steps:
         r, s, t_div, _ = run(scenario, step=h, output_interval=max(1e-3, h))
@@ -79,7 +85,7 @@ def error_vs_step(steps=STEPS, scenario: Scenario = CORRECTED, fine: float = 2.5
             rows.append((h, math.nan, math.nan, math.nan, math.nan, t_div))
             continue
         every = round(max(1e-3, h) / 1e-3)
-        x = np.column_stack([r[f"plant.x[{j}]"] for j in (1, 2, 3)])
+        x = vector(r, S.x)
         dev = float(np.abs(x - x_fine[::every][: len(x)]).max())
         rows.append((h, max(s.tracking_max), max(s.velocity_max), max(s.disturbance_mean), dev, None))
     return rows
@@ -148,7 +154,7 @@ def t_switch_sweep(values=T_SWITCHES):
     rows = []
     for ts in values:
         r, s, t_div, _ = run(replace_controller(CORRECTED, t_switch=ts))
-        e3 = None if t_div is not None else abs(float(r["plant.x[3]"][-1] - r["trajectory.xd[3]"][-1]))
+        e3 = None if t_div is not None else abs(float(r[S.column(S.x, 3)][-1] - r[S.column(S.xd, 3)][-1]))
         rows.append((ts, s, None if t_div is not None else tracking_time(r, 1e-3), e3, t_div))
     return rows
 
@@ -187,8 +193,8 @@ def disturbance_bounds(scenario: Scenario = CORRECTED):
     r = run(scenario)[0]
     t = r["time"]
     d = scenario.plant.disturbance
-    tau = np.column_stack([r[f"plant.tau_d[{j}]"] for j in (1, 2, 3)])
-    v = np.column_stack([r[f"plant.v[{j}]"] for j in (1, 2, 3)])
+    tau = vector(r, S.tau_d)
+    v = vector(r, S.v)
     rate = d.dist_amp * d.dist_freq * np.cos(d.dist_freq * t)[:, None] + d.dist_pos_gain * v
     out = {}
     for name, a in (("norm(tau_d)", np.linalg.norm(tau, axis=1)), ("norm(tau_d')", np.linalg.norm(rate, axis=1))):
@@ -233,8 +239,8 @@ def sliding_terms():
     (gain, value, max tracking error on [8.5, 10] or None, diverged at))."""
     r = run(CORRECTED)[0]
     t = r["time"]
-    s = np.column_stack([r[f"controller.s[{j}]"] for j in (1, 2, 3)])
-    w = np.column_stack([r[f"controller.omega[{j}]"] for j in (1, 2, 3)])
+    s = vector(r, S.s)
+    w = vector(r, S.omega)
     rows = []
     c = CORRECTED.controller
     for name in ("epsilon", "varsigma", "beta1"):
@@ -250,11 +256,12 @@ def transient(scenario: Scenario = CORRECTED, until: float = 1.0):
     and the range of x1."""
     r = run(scenario, stop_time=max(until, 1e-3) + scenario.step)[0]
     m = r["time"] <= until + 1e-12
-    col = lambda name: np.column_stack([r[f"{name}[{j}]"][m] for j in (1, 2, 3)])  # noqa: E731
-    return {"taud_hat": np.abs(col("controller.taud_hat")).max(axis=0).tolist(),
-            "tau_d": np.abs(col("plant.tau_d")).max(axis=0).tolist(),
-            "v": np.abs(col("plant.v")).max(axis=0).tolist(),
-            "x1": (float(r["plant.x[1]"][m].min()), float(r["plant.x[1]"][m].max()))}
+    col = lambda name: vector(r, name)[m]  # noqa: E731
+    x1 = r[S.column(S.x, 1)][m]
+    return {"taud_hat": np.abs(col(S.taud_hat)).max(axis=0).tolist(),
+            "tau_d": np.abs(col(S.tau_d)).max(axis=0).tolist(),
+            "v": np.abs(col(S.v)).max(axis=0).tolist(),
+            "x1": (float(x1.min()), float(x1.max()))}
 
 
 RATE_VARIANTS = (("corrected (S1 on)", {}),
@@ -328,8 +335,8 @@ def _diverged(t_div) -> str:
 
 
 def _convergence() -> str:
-    lines = ["| scenario | Ta (s) | Tc (s) | Ttol (s) | tracking <= 1e-3 from (s) | max abs(x - xd), t >= 8.5 (joints 1, 2, 3) "
-             "| max abs(v_hat - v), t >= 5 | mean abs(taud_hat - tau_d), t >= 2 |",
+    lines = [f"| scenario | Ta (s) | Tc (s) | Ttol (s) | tracking <= 1e-3 from (s) | max abs(x - xd), {_TRACKING} (joints 1, 2, 3) "
+             f"| max abs(v_hat - v), {_VELOCITY} | mean abs(taud_hat - tau_d), {_DISTURBANCE} |",
              "|---|---|---|---|---|---|---|---|",
              "| paper's figures | ~1.0 | ~4.2 | ~8.5 | | | | |"]
     for sc in (PAPER, CORRECTED):
@@ -345,7 +352,7 @@ def _convergence() -> str:
 
 def _step() -> str:
     rows = error_vs_step()
-    lines = ["| h (s) | max abs(x - xd), t >= 8.5 | max abs(v_hat - v), t >= 5 | mean abs(taud_hat - tau_d), t >= 2 "
+    lines = [f"| h (s) | max abs(x - xd), {_TRACKING} | max abs(v_hat - v), {_VELOCITY} | mean abs(taud_hat - tau_d), {_DISTURBANCE} "
              "| max abs(x - x(h = 2.5e-5)) |", "|---|---|---|---|---|"]
     for h, e, v, d, dev, t_div in rows:
         lines.append(f"| {h:g} | {_diverged(t_div)} | | | |" if t_div is not None else
@@ -359,7 +366,7 @@ def _step() -> str:
 
 
 def _ablation() -> str:
-    lines = ["| undone | what runs instead | max abs(x - xd), t >= 8.5 | max abs(v_hat - v), t >= 5 | mean abs(taud_hat - tau_d), t >= 2 | targets |",
+    lines = [f"| undone | what runs instead | max abs(x - xd), {_TRACKING} | max abs(v_hat - v), {_VELOCITY} | mean abs(taud_hat - tau_d), {_DISTURBANCE} | targets |",
              "|---|---|---|---|---|---|"]
     for key, what, s, t_div, _ in ablation():
         if s is None:
@@ -371,7 +378,7 @@ def _ablation() -> str:
 
 
 def _jacobi() -> str:
-    lines = ["| variant | Gauss-Seidel: max abs(x - xd), t >= 8.5 | Jacobi (one-step command delay) |", "|---|---|---|"]
+    lines = [f"| variant | Gauss-Seidel: max abs(x - xd), {_TRACKING} | Jacobi (one-step command delay) |", "|---|---|---|"]
     for what, sc in (("corrected", CORRECTED), ("E4d: raw phi_hat in tau_s", replace_controller(CORRECTED, filtered_tau_s=False))):
         cells = []
         for algo in ("gauss-seidel", "jacobi"):
@@ -390,7 +397,7 @@ def _energy() -> str:
 def _joint1() -> str:
     umin, umax = joint1_force_range()
     lines = [f"Exact tracking of x_d1 needs u1 in [{umin:.2f}, {umax:.2f}] N over [0, 10] s.", "",
-             "| margin (N) | u_upper1 (N) | u_lower1 (N) | joint 1: max abs(x - xd), t >= 8.5 | targets |",
+             f"| margin (N) | u_upper1 (N) | u_lower1 (N) | joint 1: max abs(x - xd), {_TRACKING} | targets |",
              "|---|---|---|---|---|"]
     lines += [f"| {m:+.1f} | {up:.2f} | {low:.2f} | {_fmt(e)} | {'met' if ok else 'missed'} |"
               for m, up, low, e, ok in joint1_sweep()]
@@ -398,7 +405,7 @@ def _joint1() -> str:
 
 
 def _controllers() -> str:
-    lines = ["| case | controller | Ttol (s) | max abs(x - xd), t >= 8.5 (joints 1, 2, 3) | peak abs(u) | RMS u | "
+    lines = [f"| case | controller | Ttol (s) | max abs(x - xd), {_TRACKING} (joints 1, 2, 3) | peak abs(u) | RMS u | "
              "total variation of u per s |", "|---|---|---|---|---|---|---|"]
     for case, label, s, c, t_div in controllers():
         if s is None:
@@ -411,7 +418,7 @@ def _controllers() -> str:
 
 def _tswitch() -> str:
     lines = ["| t_switch (s) | Ta (s) | Tc (s) | Ttol (s) | tracking <= 1e-3 from (s) | abs(e3(10 s)) | "
-             "max abs(x - xd), t >= 8.5 (joints 1, 2, 3) |",
+             f"max abs(x - xd), {_TRACKING} (joints 1, 2, 3) |",
              "|---|---|---|---|---|---|---|"]
     for ts, s, t3, e3, t_div in t_switch_sweep():
         if s is None:
@@ -423,7 +430,7 @@ def _tswitch() -> str:
 
 
 def _hold() -> str:
-    lines = ["| c_tau of (16), corrected scenario | Ttol (s) | tracking <= 1e-3 from (s) | max abs(x - xd), t >= 8.5 |",
+    lines = [f"| c_tau of (16), corrected scenario | Ttol (s) | tracking <= 1e-3 from (s) | max abs(x - xd), {_TRACKING} |",
              "|---|---|---|---|"]
     for what, sc in hold_variants(CORRECTED):
         r, s, t_div, _ = run(sc)
@@ -433,7 +440,7 @@ def _hold() -> str:
 
 
 def _divergence() -> str:
-    lines = ["| paper scenario, variant | outcome over 10 s | max abs(x - xd), t >= 8.5 |", "|---|---|---|"]
+    lines = [f"| paper scenario, variant | outcome over 10 s | max abs(x - xd), {_TRACKING} |", "|---|---|---|"]
     for what, t_div, e in paper_divergence():
         lines.append(f"| {what} | {_diverged(t_div) if t_div is not None else 'no overflow'} | {_fmt(e)} |")
     return "\n".join(lines)
@@ -459,7 +466,7 @@ def _sliding() -> str:
     s0, w0, rows = sliding_terms()
     lines = [f"In the corrected scenario s is exactly 0 (abs <= 1e-12) from t = {_fmt(s0, '.3f')} s and w from "
              f"t = {_fmt(w0, '.3f')} s to the end.", "",
-             "| gain | value | max abs(x - xd), t >= 8.5 |", "|---|---|---|",
+             f"| gain | value | max abs(x - xd), {_TRACKING} |", "|---|---|---|",
              f"| (corrected) | | {_fmt(max(run(CORRECTED)[1].tracking_max))} |"]
     for name, value, e, t_div in rows:
         lines.append(f"| {name} | {value:g} | {_diverged(t_div) if t_div is not None else _fmt(e)} |")
@@ -479,7 +486,7 @@ def _transient() -> str:
 
 
 def _rate() -> str:
-    lines = ["| discretisation | h (s) | max abs(x - xd), t >= 8.5 (joints 1, 2, 3) |", "|---|---|---|"]
+    lines = [f"| discretisation | h (s) | max abs(x - xd), {_TRACKING} (joints 1, 2, 3) |", "|---|---|---|"]
     for what, h, e, t_div in rate():
         lines.append(f"| {what} | {h:g} | {_diverged(t_div) if t_div is not None else _vec(e)} |")
     return "\n".join(lines)

@@ -1,5 +1,5 @@
-"""What a sweep is, checked before its first sample runs: the spec (ftmanip.sweep's TOML), the
-systems it names, and a table from an earlier run that it would resume.
+"""What a sweep is, checked before its first sample runs: the spec (ftmanip.sweep's TOML) and the
+systems it names (a table from an earlier run that it would resume: ftmanip.sweep.storage).
 
 Every check raises :class:`SpecError` (a ValueError) with one line naming the key, the value (a
 bounded prefix, ftmanip.validation.quoted) and what is allowed; ``ftmanip sweep`` prints it and
@@ -18,12 +18,13 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .validation import quoted, steps_between
+from ..validation import quoted, steps_between
 
 KINDS = ("grid", "uniform", "normal")
+# the designs of a global sensitivity analysis (ftmanip.sensitivity; drawn by ftmanip.sweep.sampling)
+METHODS = ("sobol", "morris")
 DEFAULT_SYSTEM = "Manipulator_corrected"
 MAX_SAMPLES = 100_000          # rows of one sweep (samples x systems): days of computing already
-MAX_TABLE_BYTES = 256 * 2**20  # a resumed table, as its metadata declares it uncompressed
 TOP_KEYS = ("ssp", "systems", "samples", "seed", "stop_time", "window", "tolerance", "factor", "method")
 FACTOR_KEYS = ("name", "variable", "variables", "relative", "weights", "powers", *KINDS)
 
@@ -60,7 +61,7 @@ class Spec:
     systems: tuple = ()   # the SSPs every sample runs on; () means (ssp,)
     names: tuple = ()     # the systems as the spec names them
     source: Path | None = None  # the spec file
-    method: str = "random"  # or a design of ftmanip.sensitivity.METHODS
+    method: str = "random"  # or a sensitivity design of METHODS
 
     def __post_init__(self):
         if not self.systems:
@@ -83,10 +84,8 @@ class Spec:
 
     def count(self) -> int:
         """Samples per system."""
-        if self.method != "random":
-            from .sensitivity import design
-
-            return len(design(self))
+        if self.method != "random":  # Saltelli's N (D + 2) without second-order terms, Morris's r (D + 1)
+            return self.samples * (len(varied(self)) + (2 if self.method == "sobol" else 1))
         grid = math.prod(len(f.values) for f in self.factors if f.kind == "grid")
         return grid * (self.samples if any(f.kind != "grid" for f in self.factors) else 1)
 
@@ -98,19 +97,39 @@ def system_name(ssp) -> str:
 
 def system_path(name: str, folder) -> Path:
     """The SSP that ``name`` in a spec stands for: a shipped system's name (no slash, no
-    ``.ssp``) is its built archive (ftmanip.ssp.ssp_path); anything else is a path, relative to
+    ``.ssp``) is its built archive (ftmanip.layout.ssp_path); anything else is a path, relative to
     ``folder`` (the spec's)."""
     if "/" not in name and "\\" not in name and not name.endswith(".ssp"):
-        from .systems import SYSTEMS
+        from ..systems import SYSTEMS
 
         if name not in SYSTEMS:
             raise SpecError(f"system {quoted(name)} is not a shipped system ({', '.join(SYSTEMS)}); "
                             "a path needs a slash or the .ssp suffix")
-        from .ssp import ssp_path
+        from ..layout import ssp_path
 
         return ssp_path(name)
     p = Path(name)
     return p if p.is_absolute() else Path(folder) / p
+
+
+def varied(spec: Spec) -> list:
+    """The factors a sensitivity method varies (the uniform ones), in spec order."""
+    return [f for f in spec.factors if f.kind == "uniform"]
+
+
+def check_method(spec: Spec, where: str) -> None:
+    """SpecError (one line, naming the factor) if ``spec`` cannot be analysed by its method: uniform
+    factors only (a single-level grid is a setting), at least one, and a power of 2 of base samples
+    for Saltelli's design."""
+    for f in spec.factors:
+        if f.kind == "normal" or (f.kind == "grid" and len(f.values) > 1):
+            raise SpecError(f"{where}: factor {f.label!r}: method = {spec.method!r} takes uniform factors "
+                            "(and single-level grid settings) only")
+    if not varied(spec):
+        raise SpecError(f"{where}: method = {spec.method!r} needs at least one uniform factor")
+    if spec.method == "sobol" and spec.samples & (spec.samples - 1):
+        raise SpecError(f"{where}: samples = {spec.samples} is not allowed with method = 'sobol': must be a power "
+                        "of 2 (the base samples of Saltelli's design)")
 
 
 def _toml(text: str) -> dict:
@@ -245,15 +264,10 @@ def load_spec(path, samples: int | None = None, stop_time: float | None = None) 
         raise SpecError(f"{where}: method = {quoted(method)}: must be a string")
     spec = Spec(systems[0], factors, n, seed, st, window, tol, text, systems, tuple(names), path, method)
     if method != "random":
-        from . import sensitivity
-
-        if method not in sensitivity.METHODS:
+        if method not in METHODS:
             raise SpecError(f"{where}: method = {quoted(method)} is not allowed: must be 'random' or one of "
-                            f"{', '.join(map(repr, sensitivity.METHODS))}")
-        try:
-            sensitivity.check(spec, where)
-        except ValueError as exc:
-            raise SpecError(str(exc)) from None
+                            f"{', '.join(map(repr, METHODS))}")
+        check_method(spec, where)
     total = spec.count() * len(systems)
     if total > MAX_SAMPLES:
         raise SpecError(f"{where}: {total:,} samples ({spec.count():,} on each of {len(systems)} system(s)): "
@@ -266,7 +280,7 @@ def check_systems(spec: Spec) -> dict:
     parameter or input of an FMU of every system, the run lengths within the step limit, and
     one base value per relatively scaled variable.  Returns those base values
     ({"comp.var": value}); SpecError naming the system and the variable otherwise."""
-    from .master import SystemError_, load_ssp
+    from ..master import SystemError_, load_ssp
 
     base = None
     for ssp in spec.systems:
@@ -326,79 +340,5 @@ def _check_system(spec: Spec, system, ssp) -> dict:
     return out
 
 
-# --- a table to resume ------------------------------------------------------------------------
-
-def inputs(spec: Spec, build_ids) -> dict:
-    """{system name: {"ssp_sha256": the SSP file's digest, "fmu_build_ids": ``build_ids(ssp)``}}:
-    what a table's rows were computed from (ftmanip.sweep.write_table keeps it as metadata)."""
-    out = {}
-    for p in spec.systems:
-        h = hashlib.sha256()
-        with open(p, "rb") as f:
-            while chunk := f.read(1 << 20):
-                h.update(chunk)
-        out[system_name(p)] = {"ssp_sha256": h.hexdigest(), "fmu_build_ids": build_ids(p)}
-    return out
-
-
-INPUTS_KEY = b"ftmanip.sweep.inputs"
-
-
-def read_table(path, spec: Spec, now: dict) -> list:
-    """The rows of an earlier run of this sweep at ``path`` ([] if there is none), after checking
-    that it can be resumed: a Parquet table of at most :data:`MAX_SAMPLES` rows and
-    :data:`MAX_TABLE_BYTES` (as its metadata declares them, before any column is read), written
-    for the same spec (digest), its rows computed from the same SSP contents and FMU builds as
-    ``now`` (:func:`inputs`), with unique, well-formed keys (a system of the spec, an id >= 0).
-    ResumeError in one line otherwise."""
-    import pyarrow as pa
-    import pyarrow.parquet as pq
-
-    path = Path(path)
-    if not path.is_file():
-        return []
-    where = f"{path} (to resume)"
-    try:
-        pf = pq.ParquetFile(path)
-        md = pf.metadata
-        declared = sum(md.row_group(i).column(j).total_uncompressed_size
-                       for i in range(md.num_row_groups) for j in range(md.num_columns))
-        if md.num_rows > MAX_SAMPLES or declared > MAX_TABLE_BYTES:
-            raise ResumeError(f"{where}: declares {md.num_rows:,} rows and {declared:,} bytes: the limits are "
-                            f"{MAX_SAMPLES:,} rows and {MAX_TABLE_BYTES:,} bytes")
-        meta = pf.schema_arrow.metadata or {}
-        digest = meta.get(b"ftmanip.sweep.digest", b"").decode("utf-8", "replace")
-        if digest != spec.digest:
-            raise ResumeError(f"{path} holds the results of another sweep (spec digest {quoted(digest or 'none', 20, True)}, "
-                            f"this one {spec.digest}): give another --output, or remove it")
-        try:
-            then = json.loads(meta[INPUTS_KEY])
-        except (KeyError, ValueError):
-            then = None
-        if not isinstance(then, dict):
-            raise ResumeError(f"{path} does not record the SSPs and FMU builds its rows come from (an older ftmanip): "
-                            "give another --output, or remove it")
-        rows = pf.read().to_pylist()
-    except (OSError, pa.ArrowException) as exc:
-        raise ResumeError(f"{where}: not a readable Parquet table ({quoted(' '.join(str(exc).split()), 120, True)})") from None
-    first = system_name(spec.systems[0])
-    seen = set()
-    for r in rows:
-        i, s = r.get("id"), r.get("system") or first
-        if not isinstance(i, int) or isinstance(i, bool) or i < 0 or s not in now:
-            raise ResumeError(f"{where}: a row has sample id {quoted(i)} of system {quoted(s)}: ids are whole numbers "
-                            f">= 0 of the systems {', '.join(now)}")
-        if (s, i) in seen:
-            raise ResumeError(f"{where}: sample {i} of {s} appears twice: the table was edited; remove it")
-        seen.add((s, i))
-    for s in sorted({s for s, _ in seen}):
-        was, now_s = then.get(s) or {}, now[s]
-        for key, what in (("ssp_sha256", "the SSP's contents"), ("fmu_build_ids", "the FMU build ids")):
-            if was.get(key) != now_s[key]:
-                raise ResumeError(f"{path}: its rows of {s} were computed with other inputs ({what} differ): resuming "
-                                "would mix two systems in one table; give another --output, or remove it")
-    return rows
-
-
-__all__ = ["Factor", "INPUTS_KEY", "KINDS", "MAX_SAMPLES", "ResumeError", "Spec", "SpecError", "check_systems", "inputs",
-           "load_spec", "read_table", "system_name", "system_path"]
+__all__ = ["DEFAULT_SYSTEM", "Factor", "KINDS", "MAX_SAMPLES", "METHODS", "ResumeError", "Spec", "SpecError",
+           "check_method", "check_systems", "load_spec", "system_name", "system_path", "varied"]
