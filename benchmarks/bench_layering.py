@@ -1,13 +1,16 @@
 """The shape of a source tree: line counts per module, the largest file, the internal import graph,
 its cycles and the imports that run against the declared layering.
 
-    python benchmarks/bench_layering.py [SRC] [--graph] [--check]
+    python benchmarks/bench_layering.py [SRC] [--graph] [--check] [--before OTHER_SRC]
 
 SRC is a package folder (default: this checkout's ``src/ftmanip``); run it on another checkout's
-(``git worktree add /tmp/main main``, or ``git archive``) to compare before and after in one run.
+(a ``git worktree add`` of main, or ``git archive main src | tar -x -C DIR``) to compare before
+and after.
 The imports are read from the AST of every module, also those inside functions (lazy imports
-count: they run when called, and they tie the modules all the same).  ``--graph`` prints every
-edge; ``--check`` exits 1 if there is a cycle or an upward import.
+count: they run when called, and they tie the modules all the same; ``import a.b`` is an edge to
+``a.b``, not to the package ``a`` that Python runs first).  ``--graph`` prints every
+edge; ``--check`` exits 1 if there is a cycle or an upward import; ``--before`` adds a table of
+both trees side by side (OTHER_SRC before, SRC after).
 
 The layers, lowest first (a module may import its own layer and those below it):
 
@@ -210,18 +213,44 @@ def report(a: dict, graph: bool = False) -> str:
     return "\n".join(out)
 
 
+def totals(a: dict) -> dict:
+    p, lines = a["package"], a["lines"]
+    files = {**{name(p, m): n for m, n in lines.items()}, **a["native"]}
+    big, big_py = max(files, key=files.get), max(lines, key=lines.get)
+    return {"modules": len(lines), "lines of Python": sum(lines.values()), "lines of C": sum(a["native"].values()),
+            "largest file": f"{big} ({files[big]})", "largest Python module": f"{name(p, big_py)} ({lines[big_py]})",
+            "module edges": sum(len(g) for g in a["graph"].values()), "cycles": len(a["cycles"]),
+            "modules in cycles": sum(len(c) for c in a["cycles"]), "upward imports": len(a["upward"])}
+
+
+def side_by_side(before: dict, after: dict) -> str:
+    b, a = totals(before), totals(after)
+    return "\n".join(["| | before | after |", "|---|---|---|", *(f"| {k} | {b[k]} | {a[k]} |" for k in a)])
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("src", nargs="?", default=str(ROOT / "src" / "ftmanip"), help="the package folder")
     ap.add_argument("--graph", action="store_true", help="print every edge")
     ap.add_argument("--check", action="store_true", help="exit 1 on a cycle, an upward import or an unlayered module")
+    ap.add_argument("--before", metavar="OTHER_SRC", help="another tree (e.g. main's) to compare with")
     a = ap.parse_args(argv)
     src = Path(a.src)
     if not (src / "__init__.py").is_file():
         print(f"{src}: not a package folder (no __init__.py)", file=sys.stderr)
         return 2
     result = analyse(src)
-    print(report(result, a.graph))
+    if a.before:
+        other = Path(a.before)
+        if not (other / "__init__.py").is_file():
+            print(f"{other}: not a package folder (no __init__.py)", file=sys.stderr)
+            return 2
+        before = analyse(other)
+        print(report(before, a.graph) + "\n")
+        print(report(result, a.graph) + "\n")
+        print(side_by_side(before, result))
+    else:
+        print(report(result, a.graph))
     bad = result["cycles"] or result["upward"] or result["unlayered"]
     return 1 if a.check and bad else 0
 

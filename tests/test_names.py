@@ -7,7 +7,7 @@ from __future__ import annotations
 import pytest
 
 from ftmanip import metrics, reference
-from ftmanip.systems import SIGNALS, SYSTEMS
+from ftmanip.systems import SYSTEMS
 
 EVERY_LAW = ("x", "v", "tau_d", "xd", "vd", "ad", "u", "tau", "x_hat", "v_hat")
 
