@@ -43,6 +43,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .systems import SIGNALS as S  # the closed loop's signals (ClosedLoop's variables, the inputs' sources)
+
 TOOL = "ftmanip"
 FMI_VERSION, FMI_TYPE, PLATFORM = "2.0", "cs", "linux64"
 MAX_FILE_BYTES = 1_000_000        # validate_test_fmu: every file but the FMU
@@ -104,13 +106,12 @@ class Experiment:
         return self.stop / (self.ref_rows - 1)
 
 
-_CTRL_IN = {**_vec("x", "plant.x"), **_vec("xd", "trajectory.xd"), **_vec("vd", "trajectory.vd"),
-            **_vec("ad", "trajectory.ad")}
+_CTRL_IN = {**_vec("x", S.x), **_vec("xd", S.xd), **_vec("vd", S.vd), **_vec("ad", S.ad)}
 
 EXPERIMENTS = {
     "Manipulator3DOF": Experiment(
         1.0, 1e-3, (*_vec("x"), *_vec("v"), *_vec("tau_d"), "energy"), "corrected",
-        {**_vec("u", "controller.u"), **_vec("tau_ext")}, 1e-3,
+        {**_vec("u", S.u), **_vec("tau_ext")}, 1e-3,
         "The command u of the corrected closed loop (ftmanip run), one row per 1 ms step: an importer "
         "stepping at StepSize sets exactly the values the controller applied, so the arm follows the closed "
         "loop's trajectory (to 1e-13) instead of falling freely.  1 s: the start-up hold, the observers' "
@@ -142,7 +143,7 @@ EXPERIMENTS = {
         "command, the extended state observer's velocity and disturbance estimates, 9 variables, at every "
         "communication point (1001 rows), as for ComputedTorqueController.", ref_rows=1001),
     "Encoder": Experiment(
-        1.0, 1e-3, tuple(_vec("y")), "encoder", _vec("x", "plant.x"), 1e-3,
+        1.0, 1e-3, tuple(_vec("y")), "encoder", _vec("x", S.x), 1e-3,
         "The joint positions of the encoder closed loop (Manipulator_encoder) every 1 ms, stepped at 1 ms.  "
         "With its default parameters the encoder is ideal (no quantization, noise or delay; the rules set no "
         "parameters), so y is x at each step: this checks the sampling and the direct feedthrough."),
@@ -151,8 +152,8 @@ EXPERIMENTS = {
         why="A function of time only: any step gives the same values; the DefaultExperiment's 10 s in 10 ms "
             "steps, one per point of the band."),
     "ClosedLoop": Experiment(
-        10.0, 1e-2, (*_vec("plant.x"), *_vec("controller.u"), *_vec("controller.taud_hat")), None,
-        _vec("plant.tau_ext"), None,
+        10.0, 1e-2, (*_vec(S.x), *_vec(S.u), *_vec(S.taud_hat)), None,
+        _vec(S.tau_ext), None,
         "The DefaultExperiment (the corrected scenario, 10 s, outputs every 10 ms; the FMU steps at 1 ms "
         "inside, so any communication step that is a multiple of 1 ms gives the same result).  No external "
         "torque: the input file holds plant.tau_ext at zero (FMPy's cross-check skips an FMU with inputs and "
