@@ -306,8 +306,8 @@ def controller_cases():
     encoder = Component("encoder", "Encoder", ENCODER)
     return [
         ("nominal", systems),
-        ("plant masses +10%", [with_params(s, "plant", **heavier) for s in systems]),
-        ("friction (studies.FRICTION)", [with_params(s, "plant", **FRICTION) for s in systems]),
+        ("plant masses +10%", [with_params(s, S.plant, **heavier) for s in systems]),
+        ("friction (studies.FRICTION)", [with_params(s, S.plant, **FRICTION) for s in systems]),
         ("encoder 2^18 counts/rev, 1 um", [with_sensor(s, encoder) for s in systems]),
     ]
 

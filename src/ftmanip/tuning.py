@@ -135,14 +135,15 @@ def _shipped_values(spec) -> dict:
     system = SYSTEMS.get(system_name(spec.systems[0]))
     if system is None:
         return {}
-    have = system.parameters()["controller"]
+    ctrl = system.signals.controller
+    have = system.parameters()[ctrl]
     labels = [f.label for f in tuned_factors(spec)]
     out = {}
     for s in samples(spec, base={v: 1.0 for f in spec.factors for v in f.variables}):
         joints = {1, 2, 3}
         for var, value in s["set"].items():
-            name = var.removeprefix("controller.")
-            if var.startswith("controller.") and not math.isclose(have.get(name, math.nan), value, rel_tol=1e-12):
+            name = var.removeprefix(f"{ctrl}.")
+            if var.startswith(f"{ctrl}.") and not math.isclose(have.get(name, math.nan), value, rel_tol=1e-12):
                 m = re.search(r"\[(\d)\]$", name)
                 joints -= {int(m.group(1))} if m else {1, 2, 3}
         out[tuple(s["factors"][n] for n in labels)] = joints
@@ -153,6 +154,7 @@ def gains(spec, chosen: dict) -> dict:
     """{"controller.name": value} of the choice: each joint's variables from its group's candidate
     (scalar gains from the single group), by the spec's own rule (powers, weights)."""
     from .sweep import samples
+    from .systems import SIGNALS
 
     out = {}
     for g, c in chosen.items():
@@ -163,7 +165,7 @@ def gains(spec, chosen: dict) -> dict:
                  if all(s["factors"][k] == v for k, v in point.items()))
         for var, value in s["set"].items():
             m = re.search(r"\[(\d)\]$", var)
-            if var.startswith("controller.") and (m is None or int(m.group(1)) in g):
+            if var.startswith(f"{SIGNALS.controller}.") and (m is None or int(m.group(1)) in g):
                 out[var] = value
     return out
 
@@ -214,11 +216,12 @@ def check_shipped(spec, rows: list) -> str:
     for name in names:
         if name not in SYSTEMS:
             raise ValueError(f"{name}: not a system of ftmanip.systems")
-        have = SYSTEMS[name].parameters()["controller"]
+        ctrl = SYSTEMS[name].signals.controller
+        have = SYSTEMS[name].parameters()[ctrl]
         for var, value in want.items():
-            v = var.removeprefix("controller.")
+            v = var.removeprefix(f"{ctrl}.")
             if not math.isclose(have[v], value, rel_tol=1e-12):
-                raise ValueError(f"{name} ships controller.{v} = {have[v]!r}, the tuning chose {value!r}: update the "
+                raise ValueError(f"{name} ships {ctrl}.{v} = {have[v]!r}, the tuning chose {value!r}: update the "
                                  "defaults of the law (or ftmanip.systems) and rebuild")
     return f"{' and '.join(f'`ssp/{n}.ssp`' for n in names)} ship these gains (checked when this block is generated)."
 
