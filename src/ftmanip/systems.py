@@ -3,7 +3,8 @@ connections, over the scenarios of ftmanip.scenarios.
 
 Everything else derives from here: the SSD/SSV sources and archives (ftmanip.ssp), the FMUs to
 build (:data:`FMU_NAMES`), the ClosedLoop FMU (fmus/ClosedLoop, the corrected system), the in-process reference
-loop (ftmanip.reference) and its result columns.  Adding a component, or swapping one, is a
+loop (ftmanip.reference) and its result columns; what reads a result (metrics, sweeps, the CLI, the
+cross-check) names its signals by :class:`Signals` (``system.signals``, :data:`SIGNALS`).  Adding a component, or swapping one, is a
 change here and in the component's own folder.
 
 =============================  ==============================================================

@@ -17,7 +17,8 @@ The spec is a small TOML file::
     samples = 50                            # random draws (per grid point); default 1
     seed = 1
     stop_time = 10.0                        # default: the SSP's
-    window = [8.5, 10.0]                    # tracking-error window (default [8.5, stop_time])
+    window = [8.5, 10.0]                    # tracking-error window (default [8.5, stop_time]:
+                                            # ftmanip.metrics.WINDOWS.tracking)
     tolerance = 1e-2                        # success: max |x - xd| on the window <= tolerance
     method = "sobol"                        # optional: a global sensitivity design (or "morris"),
                                             # ftmanip.sensitivity; default: independent random draws
