@@ -1,8 +1,10 @@
 """Build steps beyond pyproject.toml's metadata: the native code and the FMU and SSP sources.
 
-- The native libraries (Linux): the FMUs' status shim and the master's C loop are compiled here,
-  once, when the wheel (or an editable install) is built, with the compiler setuptools finds; at
-  run time ftmanip compiles nothing.  No compiler: the build stops with one line saying so.
+- The native libraries (Linux): the FMUs' status shim (every C file of ``fmi/_shim/``, one
+  library) and the master's C loop are compiled here, once, when the wheel (or an editable install)
+  is built, with the compiler ``ftmanip.toolchain.find_c_compiler`` finds (the one rule for every
+  build of C code); at run time ftmanip compiles nothing.  No compiler: the build stops with one
+  line saying so.
 - ``fmus/`` and ``ssp/`` (the sources of the FMUs and SSPs, which stay at the top of the checkout)
   go into the wheel as ``ftmanip/sources/``, so that an installed ftmanip builds and runs them from
   any folder (``ftmanip.layout``).
@@ -11,7 +13,7 @@ The names and flags of the native libraries are declared here only; ``ftmanip.na
 checks the built files.
 """
 
-import hashlib
+import importlib.util
 import json
 import os
 import re
@@ -26,11 +28,30 @@ from setuptools.command.build_py import build_py
 
 HERE = Path(__file__).resolve().parent
 PKG = HERE / "src" / "ftmanip"
-MANIFEST = "native.json"   # beside the package's __init__.py: what was built from which source
+MANIFEST = "native.json"   # beside the package's __init__.py: what was built from which sources
+SHIM_DIR = "fmi/_shim"     # the status shim: all its .c files and its one header make one library
 
 # the source files of the FMUs and SSPs carried by the wheel (fmus/<Name>/..., ssp/<System>/...)
 SOURCE_PATTERNS = ("fmus/*/*.py", "fmus/*/readme.md", "fmus/*/*_ref.csv", "fmus/*/*_in.csv",
                    "ssp/*/SystemStructure.ssd", "ssp/*/resources/*.ssv")
+
+
+def _toolchain():
+    """ftmanip.toolchain (standard library only), loaded by its path: the package's dependencies
+    need not be installed while it builds."""
+    spec = importlib.util.spec_from_file_location("ftmanip_toolchain", PKG / "toolchain.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+toolchain = _toolchain()
+
+
+def shim_sources() -> list:
+    """The shim's sources relative to the package, C files first (what is compiled), then the header."""
+    d = PKG / SHIM_DIR
+    return [f"{SHIM_DIR}/{p.name}" for p in sorted(d.glob("*.c"))] + [f"{SHIM_DIR}/{p.name}" for p in sorted(d.glob("*.h"))]
 
 
 def native_contract() -> int:
@@ -65,23 +86,26 @@ def native_extensions():
     libpython = built_libpython()
     if libpython:
         shim_macros.append(("FTMANIP_BUILT_LIBPYTHON", f'"{libpython}"'))
+    shim = [f"src/ftmanip/{s}" for s in shim_sources()]
     return [
-        Extension("ftmanip.fmi._shim.fmi2_status_shim", ["src/ftmanip/fmi/_shim/fmi2_status_shim.c"],
-                  define_macros=shim_macros, extra_compile_args=common, libraries=["dl"],
-                  extra_link_args=["-pthread"], py_limited_api=False),
+        Extension("ftmanip.fmi._shim.fmi2_status_shim", [s for s in shim if s.endswith(".c")],
+                  depends=[s for s in shim if not s.endswith(".c")], define_macros=shim_macros,
+                  extra_compile_args=common, libraries=["dl"], extra_link_args=["-pthread"], py_limited_api=False),
         Extension("ftmanip.master._kernel", ["src/ftmanip/master/_kernel.c"], extra_compile_args=common),
     ]
 
 
-def find_compiler(compiler) -> str:
-    """The C compiler's executable, or exit with one line (an sdist on a machine without one)."""
-    exe = (getattr(compiler, "compiler_so", None) or [os.environ.get("CC", "cc")])[0]
-    found = shutil.which(exe)
-    if found is None:
-        sys.exit(f"ftmanip: no C compiler found ({exe!r} is not on PATH): building ftmanip compiles its native code "
-                 "(the FMUs' status shim, the master's C loop); install gcc (or set CC), or install a prebuilt "
-                 "ftmanip wheel")
-    return found
+def use_compiler(compiler) -> None:
+    """Make setuptools' compiler object run the compiler toolchain.find_c_compiler finds (its own
+    flags kept), or exit with that one line (an sdist on a machine without one)."""
+    try:
+        cc = toolchain.find_c_compiler()
+    except toolchain.CompilerMissing as e:
+        sys.exit(str(e))
+    for attr in ("compiler", "compiler_so", "linker_so", "linker_exe"):
+        cmd = getattr(compiler, attr, None)
+        if cmd:
+            setattr(compiler, attr, [cc[0], *cmd[1:]])
 
 
 class BuildNative(build_ext):
@@ -96,7 +120,7 @@ class BuildNative(build_ext):
         return []  # no PyInit_ function: these are not Python modules
 
     def build_extensions(self):
-        find_compiler(self.compiler)
+        use_compiler(self.compiler)
         self.compiler.compiler_so = [a for a in self.compiler.compiler_so if a != "-g"]
         if any(e.name.startswith("ftmanip.fmi") for e in self.extensions):
             for e in self.extensions:
@@ -107,10 +131,10 @@ class BuildNative(build_ext):
     def write_manifest(self):
         entries = {}
         for e in self.extensions:
-            (src,) = e.sources
+            sources = [s.split("src/ftmanip/", 1)[1] for s in (*e.sources, *e.depends)]
             entries[self.get_ext_filename(e.name).split(os.sep, 1)[1].replace(os.sep, "/")] = {
-                "source": src.split("src/ftmanip/", 1)[1],
-                "source_sha256": hashlib.sha256((HERE / src).read_bytes()).hexdigest(),
+                "sources": sources,
+                "sources_sha256": toolchain.sources_digest(PKG, sources),
                 "native_contract": native_contract()}
         text = json.dumps({"libraries": entries}, indent=1, sort_keys=True) + "\n"
         in_source = self.inplace or getattr(self, "editable_mode", False)

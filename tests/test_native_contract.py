@@ -5,7 +5,6 @@ shim checks at every instantiation."""
 from __future__ import annotations
 
 import re
-import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -15,9 +14,11 @@ import pytest
 from ftmanip.build import FMU_DIR
 from ftmanip.fmi import build as fmi_build
 from ftmanip.fmi import handover
+from ftmanip.toolchain import find_c_compiler
 
 ROOT = Path(__file__).resolve().parents[1]
-SOURCE = fmi_build.SHIM_SOURCE.read_text()
+FILES = (*fmi_build.SHIM_SOURCES, fmi_build.SHIM_HEADER)
+SOURCE = "\n".join(f.read_text() for f in FILES)
 
 
 def fmi2_headers() -> Path:
@@ -46,19 +47,31 @@ def test_another_pythonfmu_fails_ftmanip_build_in_one_line(monkeypatch, capsys):
 
 
 def test_the_shim_compiles_cleanly_against_the_official_headers(tmp_path):
-    cc = shutil.which("gcc") or shutil.which("cc")
-    assert cc, "no C compiler"
+    cc = find_c_compiler()
+    sources = [str(f) for f in fmi_build.SHIM_SOURCES]
     assert '#include "fmi2Functions.h"' in SOURCE
     # no FMI type of our own: they all come from the headers
     assert not re.search(r"typedef[^;]*\bfmi2(Status|Component|Real|CallbackFunctions|Type|StatusKind)\b\s*;", SOURCE)
-    r = subprocess.run([cc, "-std=gnu11", "-O2", "-shared", "-fPIC", "-Wall", "-Wextra", "-Werror",
-                        f"-I{fmi2_headers()}", f"-DFTMANIP_NATIVE_CONTRACT={handover.NATIVE_CONTRACT}",
-                        "-o", str(tmp_path / "shim.so"), str(fmi_build.SHIM_SOURCE), "-ldl", "-pthread"],
-                       capture_output=True, text=True)
+    # the FMI-version-neutral files do not see the FMI 2.0 headers
+    for f in fmi_build.SHIM_SOURCES:
+        assert ('#include "fmi2Functions.h"' in f.read_text()) == (f.name in {"fmi2_status_shim.c", "fast_path.c"}), f
+    so = tmp_path / "shim.so"
+    r = subprocess.run([*cc, "-std=gnu11", "-O2", "-shared", "-fPIC", "-fvisibility=hidden", "-Wall", "-Wextra",
+                        "-Werror", f"-I{fmi2_headers()}", f"-DFTMANIP_NATIVE_CONTRACT={handover.NATIVE_CONTRACT}",
+                        "-o", str(so), *sources, "-ldl", "-pthread"], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
-    r = subprocess.run([cc, "-std=gnu11", "-fsyntax-only", f"-I{fmi2_headers()}", str(fmi_build.SHIM_SOURCE)],
+    # one library exporting the FMI 2.0 functions and the fast-path probe, nothing of its own insides
+    nm = subprocess.run(["nm", "-D", "--defined-only", str(so)], capture_output=True, text=True, check=True)
+    exported = {ln.split()[-1] for ln in nm.stdout.splitlines() if ln.strip()}
+    assert {"fmi2Instantiate", "fmi2DoStep", "fmi2GetReal", "ftmanipFastPath"} <= exported, exported
+    assert not {n for n in exported if not n.startswith(("fmi2", "ftmanipFastPath"))}, exported
+    r = subprocess.run([*cc, "-std=gnu11", "-fsyntax-only", f"-I{fmi2_headers()}", sources[0]],
                        capture_output=True, text=True)
     assert r.returncode != 0 and "FTMANIP_NATIVE_CONTRACT" in r.stderr  # the contract must come from the build
+    r = subprocess.run([*cc, "-std=gnu11", "-fsyntax-only", f"-I{fmi2_headers()}",
+                        f"-DFTMANIP_NATIVE_CONTRACT={handover.NATIVE_CONTRACT + 1}", sources[0]],
+                       capture_output=True, text=True)
+    assert r.returncode != 0 and "FTM_CONTRACT" in r.stderr  # the Python side and the C side must agree
 
 
 def test_no_private_cpython_symbol_is_looked_up():
@@ -120,6 +133,35 @@ def test_the_package_records_the_contract_its_native_libraries_were_built_with()
     from ftmanip import native
 
     assert native.contract(native.SHIM) == native.contract(native.KERNEL) == handover.NATIVE_CONTRACT
+    assert f"#define FTM_CONTRACT {handover.NATIVE_CONTRACT}\n" in fmi_build.SHIM_HEADER.read_text()
+
+
+def test_a_library_built_for_another_contract_is_refused_in_one_line(tmp_path, monkeypatch):
+    import json
+
+    from ftmanip import native
+
+    manifest = json.loads(native.MANIFEST.read_text())
+    manifest["libraries"][native.SHIM]["native_contract"] = handover.NATIVE_CONTRACT - 1
+    (tmp_path / "native.json").write_text(json.dumps(manifest))
+    monkeypatch.setattr(native, "MANIFEST", tmp_path / "native.json")
+    with pytest.raises(native.NativeMissing) as e:
+        native.library(native.SHIM)
+    assert str(e.value) == (f"ftmanip's native library {native.SHIM} was built for native contract "
+                            f"{handover.NATIVE_CONTRACT - 1}, but this ftmanip keeps contract "
+                            f"{handover.NATIVE_CONTRACT}: reinstall ftmanip (in a checkout: pip install -e .)")
+    assert native.library(native.KERNEL).is_file()
+
+
+def test_the_contract_passes_public_names_only():
+    """Every name the C code looks up in the Python side is public (no leading underscore)."""
+    fast = (fmi_build.SHIM_DIR / "fast_path.c").read_text()
+    names = re.findall(r'(?:GetAttrString\([^,]+,|ImportModule\(|UnicodeFromString\()\s*"([\w.]+)"', fast)
+    assert {"take_pending", "native_contract", "get_span", "set_span", "direct_masks", "has_computed_outputs",
+            "outputs_stale", "ftmanip.fmi.handover"} <= set(names), names
+    assert not [n for n in names if any(part.startswith("_") for part in n.split("."))], names
+    listed = handover.__doc__.split("\n1. ", 1)[1].split("Version 1 passed")[0]  # the contract's list
+    assert not re.findall(r"``[\w.]*\b_\w+", listed)
 
 
 @pytest.mark.parametrize("name", ["Manipulator3DOF"])

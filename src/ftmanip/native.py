@@ -1,20 +1,25 @@
 """The native libraries that the build backend compiled into the package (``setup.py``).
 
-- ``fmi/_shim/fmi2_status_shim.so``: the FMUs' status shim, copied into every FMU built on Linux;
+- ``fmi/_shim/fmi2_status_shim.so``: the FMUs' status shim (all the C files of ``fmi/_shim/`` and
+  its header), copied into every FMU built on Linux;
 - ``master/_kernel.so``: the master's inner loop (``ftmanip.master.kernel``).
 
 Nothing is compiled at run time and nothing compiled is loaded from outside the installed package.
-``native.json`` (written by the build) records each library's source digest and native contract:
-in a checkout, where the C source is beside the library, a library built from another version of
-its source is refused in one line, so an edit of the C code cannot be tested against an old build.
+``native.json`` (written by the build) records each library's sources, their digest
+(:func:`ftmanip.toolchain.sources_digest`) and the native contract it was built for: a library built
+for another contract than this ftmanip keeps (:data:`ftmanip.fmi.handover.NATIVE_CONTRACT`) is
+refused in one line, and so, in a checkout, where the C sources are beside the library, is one built
+from another version of them, so an edit of the C code cannot be tested against an old build.
 """
 
 from __future__ import annotations
 
-import hashlib
 import json
 import sys
 from pathlib import Path
+
+from .fmi.handover import NATIVE_CONTRACT
+from .toolchain import sources_digest
 
 PACKAGE = Path(__file__).resolve().parent
 MANIFEST = PACKAGE / "native.json"
@@ -40,7 +45,8 @@ def _manifest() -> dict:
 
 def library(name: str) -> Path:
     """The path of native library ``name`` (:data:`SHIM` or :data:`KERNEL`), checked: present, recorded
-    by the build, and, where its C source is beside it (a checkout), built from that source.
+    by the build, built for this ftmanip's native contract, and, where its C sources are beside it (a
+    checkout), built from those sources.
 
     Raises
     ------
@@ -52,10 +58,14 @@ def library(name: str) -> Path:
     if not path.is_file() or entry is None:
         raise NativeMissing(f"ftmanip's native library {name} is missing from {PACKAGE}: reinstall ftmanip "
                             "(in a checkout: pip install -e .)")
-    source = PACKAGE / entry["source"]
-    if source.is_file() and hashlib.sha256(source.read_bytes()).hexdigest() != entry["source_sha256"]:
-        raise NativeMissing(f"ftmanip's native library {name} was built from another version of {entry['source']}: "
-                            "rebuild it (pip install -e . in the checkout)")
+    if entry.get("native_contract") != NATIVE_CONTRACT:
+        raise NativeMissing(f"ftmanip's native library {name} was built for native contract "
+                            f"{entry.get('native_contract')}, but this ftmanip keeps contract {NATIVE_CONTRACT}: "
+                            "reinstall ftmanip (in a checkout: pip install -e .)")
+    sources = entry.get("sources", [])
+    if all((PACKAGE / s).is_file() for s in sources) and sources_digest(PACKAGE, sources) != entry.get("sources_sha256"):
+        raise NativeMissing(f"ftmanip's native library {name} was built from another version of "
+                            f"{', '.join(sources) or 'its sources'}: rebuild it (pip install -e . in the checkout)")
     return path
 
 

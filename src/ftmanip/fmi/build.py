@@ -17,8 +17,8 @@ What build_fmu does (in-process, pythonfmu's FmuBuilder library API):
 3. runs FmuBuilder.build_FMU with canGetAndSetFMUstate/canSerializeFMUstate true; the
    modelDescription comes from FtSlave.to_xml (units, min/max, ModelStructure, ...);
 4. post-processes the zip: modelDescription options, DefaultExperiment override, and on linux64
-   puts the status shim (compiled from _shim/fmi2_status_shim.c by the build backend into the
-   package, ``ftmanip.native.SHIM``) in front of the pythonfmu binary so that fmi2Error and
+   puts the status shim (compiled from the C files of _shim/ by the build backend into one library
+   of the package, ``ftmanip.native.SHIM``; _shim/shim.h says which file does what) in front of the pythonfmu binary so that fmi2Error and
    fmi2Warning reach the importer (see the shim's header).  Nothing is compiled here.
 """
 from __future__ import annotations
@@ -40,7 +40,9 @@ from .. import native
 from ..files import atomic_path
 
 HERE = Path(__file__).resolve().parent
-SHIM_SOURCE = HERE / "_shim" / "fmi2_status_shim.c"   # compiled by setup.py (in a checkout and the sdist)
+SHIM_DIR = HERE / "_shim"   # the shim's C files and header, compiled by setup.py (in a checkout and the sdist)
+SHIM_SOURCES = tuple(sorted(SHIM_DIR.glob("*.c")))
+SHIM_HEADER = SHIM_DIR / "shim.h"
 REAL_LIB_NAME = "pythonfmu-export.so"
 # The pythonfmu whose C++ wrapper and slave interface the shim was verified against (pyproject pins
 # it): its findClass leaks, exit-time double free and Py_Initialize are what the shim works around.

@@ -1,24 +1,29 @@
 """Hand-over of new slaves to the status shim, and the contract between the two.
 
 The slave that pythonfmu creates inside fmi2Instantiate / fmi2Reset is taken by the shim right
-after, in the same thread. The shim finds :func:`take_pending` by name, as
-``ftmanip.fmi.slave._ft_take_pending`` (see ``_shim/fmi2_status_shim.c``, ``fast_attach``).
+after, in the same thread, with :func:`take_pending` (``_shim/fast_path.c``, ``ftm2_fast_attach``).
 
 The native contract, version :data:`NATIVE_CONTRACT`, is everything the shim's C code relies on
-in the Python slave; change any of it and bump the number (the build compiles it into the shim,
-which refuses a slave stating another: fmi2Instantiate returns NULL, one line logged):
+in the Python slave, by public names only.  Change any of it and bump the number here and
+``FTM_CONTRACT`` in ``_shim/shim.h``: the build compiles this number into the shim and stops if the
+two differ; ``ftmanip.native`` refuses a library built for another number; the shim refuses a slave
+stating another (fmi2Instantiate returns NULL, one line logged with fmi2Error).
 
-1. ``ftmanip.fmi.slave._ft_take_pending()`` returns the slave just created in this thread (once);
-   the slave has ``instance_name`` (str) and ``_ft_native_contract`` (int).
+1. ``ftmanip.fmi.handover.take_pending()`` returns the slave just created in this thread (once);
+   the slave has ``instance_name`` (str) and ``native_contract`` (int).
 2. ``get_real(vrs)`` -> list of floats, ``set_real(vrs, values)``, ``do_step(t, h)`` -> truth
-   (False: discard), and optionally ``_ft_get_span(lo, hi)`` / ``_ft_set_span(lo, hi, values)``
-   for ``range(lo, hi)``; none of them raises (failures are logged messages).
+   (False: discard), and optionally ``get_span(lo, hi)`` / ``set_span(lo, hi, values)`` for
+   ``range(lo, hi)``; none of them raises (failures are logged messages).
 3. ``log_queue``: a list of messages with ``status`` (int, an fmi2Status), ``category`` (str or
    None) and ``msg``; the shim forwards and then deletes them.
-4. ``values``: the list of current values by value reference, never rebound; ``_ft_direct``:
+4. ``values``: the list of current values by value reference, never rebound; ``direct_masks``:
    bytes of 2 n (n = len(values)): [0, n) 1 where a Real can be read straight from ``values``,
    [n, 2n) 1 where a finite Real input can be stored straight into it; after such a store the
-   shim sets ``_dirty`` to True when ``_has_ft`` is true.
+   shim sets ``outputs_stale`` to True when ``has_computed_outputs`` is true.
+
+Version 1 passed private names (``ftmanip.fmi.slave._ft_take_pending``, ``_ft_native_contract``,
+``_ft_get_span``, ``_ft_set_span``, ``_ft_direct``, ``_dirty``, ``_has_ft``); version 2 is the
+list above.
 """
 from __future__ import annotations
 
@@ -28,7 +33,7 @@ from typing import Any, Dict
 
 __all__ = ["NATIVE_CONTRACT", "register", "take_pending"]
 
-NATIVE_CONTRACT = 1
+NATIVE_CONTRACT = 2
 
 # Keyed by the OS thread, not threading.local: in a non-Python host each call into Python gets a
 # fresh Python thread state, and a threading.local lives in the thread state.

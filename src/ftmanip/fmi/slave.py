@@ -57,10 +57,6 @@ __all__ = ["FtSlave", "Var", "vec", "joints", "pairwise", "span", "check_range",
 _ISFINITE = math.isfinite
 _INF = math.inf
 
-# The status shim looks the hand-over up by this name in this module (fast_attach in
-# _shim/fmi2_status_shim.c): keep it here.
-_ft_take_pending = handover.take_pending
-
 
 class FtSlave(Fmi2Slave):
     """Base class of the ftmanip FMU slaves (pythonfmu 0.7.0, FMI 2.0 co-simulation).
@@ -93,11 +89,15 @@ class FtSlave(Fmi2Slave):
                     place, never rebind it (the status shim reads Reals from this very list)
       self.VR       namespace of value references (VR.m -> int, VR.y -> [int, int])
       self.get(name), self.set(name, value), self.vr(name)
+      self.outputs_stale  True when an input or the time changed since the outputs were last
+                    computed (a step() that needs the outputs of t_k computes them first)
+    The status shim's native contract (ftmanip.fmi.handover) also uses native_contract,
+    has_computed_outputs, direct_masks, get_span and set_span.
     """
 
     VARIABLES: List[Any] = []
     FEEDTHROUGH: Dict[str, List[str]] = {}
-    _ft_native_contract = handover.NATIVE_CONTRACT  # what the status shim checks at instantiation
+    native_contract = handover.NATIVE_CONTRACT  # what the status shim checks at instantiation
     INITIAL_DEPENDENCIES: Dict[str, List[str]] = {}
 
     _PHASE_NAMES = ("instantiated", "initialization", "stepping", "failed", "terminated")
@@ -105,10 +105,10 @@ class FtSlave(Fmi2Slave):
     # The base's own state in slots: with pythonfmu's and a model's attributes an instance would
     # have about 40 in its __dict__, beyond CPython's 30 for key-sharing dicts, which makes every
     # attribute access a dict lookup (callgrind: 2 % of a closed-loop step)
-    __slots__ = ("VR", "values", "_spec", "_phase", "_time", "_dirty", "_unchecked",
-                 "_set_up", "_has_ft", "_refreshed", "_lazy", "_lazy_dirty", "_out_get",
+    __slots__ = ("VR", "values", "_spec", "_phase", "_time", "outputs_stale", "_unchecked",
+                 "_set_up", "has_computed_outputs", "_refreshed", "_lazy", "_lazy_dirty", "_out_get",
                  "_refresh_get", "_lazy_get", "_real", "_set_real_ok", "_spans",
-                 "_ft_direct")
+                 "direct_masks")
 
     # ------------------------------------------------------------------ class-level machinery
     @classmethod
@@ -128,10 +128,10 @@ class FtSlave(Fmi2Slave):
         self.values: List[Any] = list(spec.starts)
         self._phase = 0
         self._time = 0.0
-        self._dirty = False
+        self.outputs_stale = False
         self._unchecked = True  # inputs may be non-finite: doStep checks first
         self._set_up = False  # setup() has run: the model objects exist
-        self._has_ft = bool(spec.refreshed)
+        self.has_computed_outputs = bool(spec.refreshed)
         self._refreshed = spec.refreshed
         self._lazy = spec.lazy
         self._lazy_dirty = False
@@ -141,7 +141,7 @@ class FtSlave(Fmi2Slave):
         self._real = spec.by_type["Real"]
         self._set_real_ok = spec.settable["Real"]
         self._spans = spec.spans
-        self._ft_direct = spec.direct
+        self.direct_masks = spec.direct
         values = self.values
         # keep pythonfmu's registry populated (not used on the hot path)
         for i, r in enumerate(spec.rows):
@@ -221,7 +221,7 @@ class FtSlave(Fmi2Slave):
                 if r.min is not None or r.max is not None:
                     check_range(r.name, v[i], -math.inf if r.min is None else r.min,
                                 math.inf if r.max is None else r.max)
-            self._dirty = self._has_ft
+            self.outputs_stale = self.has_computed_outputs
             bad = self._first_nonfinite(self._spec.real_checked)
             if bad is not None:
                 self._fail(f"setup produced non-finite {self._spec.rows[bad].name} = {v[bad]!r}")
@@ -236,12 +236,6 @@ class FtSlave(Fmi2Slave):
     def time(self) -> float:
         """The FMU's current time: the start time, then the end of the last doStep."""
         return self._time
-
-    @property
-    def outputs_stale(self) -> bool:
-        """True when an input or the time changed since the outputs were last computed (a step()
-        that needs the outputs of t_k computes them first)."""
-        return self._dirty
 
     def terminate(self):
         self._phase = 4
@@ -269,7 +263,7 @@ class FtSlave(Fmi2Slave):
         except Exception:  # noqa: BLE001
             return self._fail(f"doStep at t={current_time!r} failed: {_describe()}")
         self._time = current_time + step_size
-        self._dirty = self._has_ft  # refreshed outputs follow the new time and state when read
+        self.outputs_stale = self.has_computed_outputs  # refreshed outputs follow the new time and state when read
         s = sum(self._out_get(self.values))
         if s - s != 0.0:  # NaN or inf somewhere (or overflow of the sum: re-checked)
             bad = self._first_nonfinite(self._spec.step_checked)
@@ -311,7 +305,7 @@ class FtSlave(Fmi2Slave):
 
     # ------------------------------------------------------------------- fast get / set
     def get_real(self, vrs: List[int]) -> List[float]:
-        if self._dirty and self._phase == 2 and not self._refreshed.isdisjoint(vrs):
+        if self.outputs_stale and self._phase == 2 and not self._refreshed.isdisjoint(vrs):
             self._refresh()
         if self._lazy_dirty and not self._lazy.isdisjoint(vrs):
             self._refresh_lazy()
@@ -342,11 +336,11 @@ class FtSlave(Fmi2Slave):
         self._slow_set("Real", vrs, values)
 
     # the same for the consecutive value references lo .. hi - 1 (the status shim's fast path)
-    def _ft_get_span(self, lo: int, hi: int) -> List[float]:
+    def get_span(self, lo: int, hi: int) -> List[float]:
         f = self._spans.get(lo << 32 | hi)
         if f is None:
             f = spans.flags(self._spec, lo, hi)
-        if f & _SPAN_REFRESHED and self._dirty and self._phase == 2:
+        if f & _SPAN_REFRESHED and self.outputs_stale and self._phase == 2:
             self._refresh()
         if f & _SPAN_LAZY and self._lazy_dirty:
             self._refresh_lazy()
@@ -354,7 +348,7 @@ class FtSlave(Fmi2Slave):
             return self.values[lo:hi]
         return self.get_real(list(range(lo, hi)))
 
-    def _ft_set_span(self, lo: int, hi: int, values) -> None:
+    def set_span(self, lo: int, hi: int, values) -> None:
         f = self._spans.get(lo << 32 | hi)
         if f is None:
             f = spans.flags(self._spec, lo, hi)
@@ -367,13 +361,13 @@ class FtSlave(Fmi2Slave):
     def _stored(self, values):
         """After Reals were stored: the computed outputs are stale, and a non-finite value (or an
         overflowing sum) makes the next doStep check the inputs and name the bad one."""
-        self._dirty = self._has_ft
+        self.outputs_stale = self.has_computed_outputs
         s = sum(values)
         if s - s != 0.0:
             self._unchecked = True
 
     def _refresh(self):
-        self._dirty = False
+        self.outputs_stale = False
         self._lazy_dirty = True
         self._compute(self.compute_outputs, self._refresh_get, self._spec.refresh_checked)
 
@@ -414,7 +408,7 @@ class FtSlave(Fmi2Slave):
                 r = spec.rows[i]
                 self.log(f"fmi2Set{typ}: {r.name} ({r.causality}) cannot be set in state "
                          f"{self._PHASE_NAMES[self._phase]}", Fmi2Status.error)
-        self._dirty = self._has_ft
+        self.outputs_stale = self.has_computed_outputs
         self._unchecked = True
 
     def _get_typed(self, typ: str, conv, vrs):

@@ -2,10 +2,10 @@
 
 Two things, both derived once per slave class from its table (:class:`~ftmanip.fmi.spec.Spec`):
 
-* the direct masks (``Spec.direct``, handed to the shim as ``FtSlave._ft_direct``): the Reals the
+* the direct masks (``Spec.direct``, handed to the shim as ``FtSlave.direct_masks``): the Reals the
   shim may read from and write into ``FtSlave.values`` itself, without calling Python;
 * the flags of a block of consecutive value references lo .. hi - 1 (:func:`flags`), which tell
-  ``FtSlave._ft_get_span`` / ``_ft_set_span`` whether the block can move as one slice.
+  ``FtSlave.get_span`` / ``set_span`` whether the block can move as one slice.
 """
 from __future__ import annotations
 
@@ -31,7 +31,7 @@ def direct_masks(spec) -> bytes:
 
 
 def flags(spec, lo: int, hi: int) -> int:
-    """What _ft_get_span / _ft_set_span need to know of the value references lo .. hi - 1.
+    """What get_span / set_span need to know of the value references lo .. hi - 1.
 
     Bits as above; cached in ``spec.spans`` under ``lo << 32 | hi`` (valid spans only, so at most
     n^2 / 2 entries).

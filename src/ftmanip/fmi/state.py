@@ -58,7 +58,7 @@ def restore(slave, state: Dict[str, Any]) -> None:
     check(slave, state)
     before = capture(slave) if slave._set_up else None
     attrs = dict(getattr(slave, "__dict__", {}))  # the model objects of the script (setup replaces them)
-    old = (list(slave.values), slave._phase, slave._time, slave._set_up, slave._dirty, slave._unchecked)
+    old = (list(slave.values), slave._phase, slave._time, slave._set_up, slave.outputs_stale, slave._unchecked)
     try:
         saved = state["values"]
         rebuild = state["phase"] >= 2 and (
@@ -73,7 +73,7 @@ def restore(slave, state: Dict[str, Any]) -> None:
             slave.setup()
             slave._set_up = True
             slave.values[:] = state["values"]
-        slave._dirty = slave._has_ft
+        slave.outputs_stale = slave.has_computed_outputs
         slave._unchecked = True
         slave.set_internal_state(copy.deepcopy(state["internal"]))
     except BaseException:
@@ -81,7 +81,7 @@ def restore(slave, state: Dict[str, Any]) -> None:
             slave.__dict__.clear()
             slave.__dict__.update(attrs)
         slave.values[:] = old[0]
-        slave._phase, slave._time, slave._set_up, slave._dirty, slave._unchecked = old[1:]
+        slave._phase, slave._time, slave._set_up, slave.outputs_stale, slave._unchecked = old[1:]
         if before is not None:
             slave.set_internal_state(copy.deepcopy(before["internal"]))
         raise
