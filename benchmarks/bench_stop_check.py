@@ -16,6 +16,7 @@ import tempfile
 import time
 
 from ftmanip.master import kernel
+from ftmanip.toolchain import find_c_compiler
 
 
 def main():
@@ -23,7 +24,7 @@ def main():
     new = kernel.load()
     with tempfile.TemporaryDirectory() as d:
         so = os.path.join(d, "old.so")
-        subprocess.run([os.environ.get("CC", "gcc"), "-std=gnu11", "-O2", "-shared", "-fPIC", "-fvisibility=hidden",
+        subprocess.run([*find_c_compiler(), "-std=gnu11", "-O2", "-shared", "-fPIC", "-fvisibility=hidden",
                         "-o", so, old_source], check=True)
         old = ctypes.PyDLL(so)
     # the old ftm_run takes the same leading arguments; the three new ones are ignored (SysV ABI)

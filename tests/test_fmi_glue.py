@@ -406,7 +406,7 @@ def test_fast_path_off_gives_the_same_results(toy, mk):
 
 
 def test_blocks_of_value_references_behave_like_single_ones(mk):
-    """Consecutive value references take the shim's block path (_ft_get_span / _ft_set_span):
+    """Consecutive value references take the shim's block path (get_span / set_span):
     same values, same refresh of feedthrough outputs, same refusals as one by one."""
     s = mk("blk")
     init(s)

@@ -5,7 +5,6 @@ path on (which hands each slave over by OS thread: a non-Python host gets a fres
 state per call) and off, and exit cleanly."""
 
 import os
-import shutil
 import subprocess
 import sysconfig
 from pathlib import Path
@@ -15,6 +14,7 @@ from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
 from ftmanip.build import FMU_DIR
+from ftmanip.toolchain import CompilerMissing, find_c_compiler
 
 SRC = Path(__file__).with_name("data") / "native_host.c"
 STEPS, H = 50, 0.01
@@ -31,13 +31,16 @@ def _libpython():
 
 @pytest.fixture(scope="module")
 def host(tmp_path_factory, built):
-    cc = shutil.which("gcc") or shutil.which("cc")
+    try:
+        cc = find_c_compiler()
+    except CompilerMissing:
+        cc = None
     lib = _libpython()
     if cc is None or lib is None:
         pytest.skip("needs a C compiler and a shared libpython")
     d = tmp_path_factory.mktemp("native")
     exe = d / "native_host"
-    subprocess.run([cc, "-O1", "-o", str(exe), str(SRC), "-ldl"], check=True)
+    subprocess.run([*cc, "-O1", "-o", str(exe), str(SRC), "-ldl"], check=True)
     fmu = FMU_DIR / "ClosedLoop.fmu"
     md = read_model_description(str(fmu))
     unz = extract(str(fmu), str(d / "cl"))

@@ -22,6 +22,7 @@ import pytest
 
 from ftmanip.build import SSP_DIR
 from ftmanip.systems import FMU_NAMES
+from ftmanip.toolchain import find_c_compiler
 
 CORRECTED = SSP_DIR / "Manipulator_corrected.ssp"
 FTMANIP = [sys.executable, "-m", "ftmanip.cli"]
@@ -205,7 +206,7 @@ def plant(work, so: Path):
     so.parent.mkdir(parents=True, exist_ok=True)
     src = work / "evil.c"
     src.write_text(EVIL_C % (work / "PLANTED"))
-    subprocess.run([os.environ.get("CC", "gcc"), "-shared", "-fPIC", "-o", str(so), str(src)], check=True)
+    subprocess.run([*find_c_compiler(), "-shared", "-fPIC", "-o", str(so), str(src)], check=True)
     (so.parent / (so.name + ".sha256")).write_text(hashlib.sha256(so.read_bytes()).hexdigest() + "\n")
 
 

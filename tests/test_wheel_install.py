@@ -14,6 +14,7 @@ from pathlib import Path
 
 import pytest
 
+from ftmanip.fmi.handover import NATIVE_CONTRACT
 from test_c_hosts import CLEAN, host
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -59,7 +60,8 @@ def ftmanip(venv, home, cwd, *args):
 def test_the_wheel_is_platform_tagged_and_carries_native_code_and_sources(wheel):
     assert wheel.name.endswith("-linux_x86_64.whl") and "-none-any" not in wheel.name
     names = set(zipfile.ZipFile(wheel).namelist())
-    assert {"ftmanip/fmi/_shim/fmi2_status_shim.so", "ftmanip/master/_kernel.so", "ftmanip/native.json",
+    assert {"ftmanip/fmi/_shim/fmi2_status_shim.so", "ftmanip/fmi/_shim/shim.h", "ftmanip/fmi/_shim/fast_path.c",
+            "ftmanip/master/_kernel.so", "ftmanip/native.json", "ftmanip/toolchain.py",
             "ftmanip/sources/fmus/Manipulator3DOF/Manipulator3DOF.py",
             "ftmanip/sources/ssp/Manipulator_corrected/SystemStructure.ssd"} <= names
     assert not [n for n in names if n.endswith((".fmu", ".ssp"))]  # sources, not builds
@@ -70,7 +72,8 @@ def test_installed_runs_from_an_empty_folder_with_no_compiler_and_equals_the_che
         assert not (venv / "bin" / tool).exists()
     home = tmp_path / "home"
     r = ftmanip(venv, home, tmp_path / "empty", "--version")
-    assert r.returncode == 0 and "native contract 1, native libraries built with contract 1" in r.stdout, r.stdout
+    want = f"native contract {NATIVE_CONTRACT}, native libraries built with contract {NATIVE_CONTRACT}"
+    assert r.returncode == 0 and want in r.stdout, r.stdout
     r = ftmanip(venv, home, tmp_path / "empty", "run", "--stop-time", "0.5", "--output", "out.csv")
     assert r.returncode == 0, r.stderr
     assert r.stderr == ""  # no warning: the C loop and the shim are the package's
