@@ -134,6 +134,9 @@ def test_the_package_records_the_contract_its_native_libraries_were_built_with()
 
     assert native.contract(native.SHIM) == native.contract(native.KERNEL) == handover.NATIVE_CONTRACT
     assert f"#define FTM_CONTRACT {handover.NATIVE_CONTRACT}\n" in fmi_build.SHIM_HEADER.read_text()
+    # the shim's digest covers every file it is built from, the header too
+    recorded = native._manifest()[native.SHIM]["sources"]
+    assert sorted(recorded) == sorted(f"fmi/_shim/{f.name}" for f in FILES), recorded
 
 
 def test_a_library_built_for_another_contract_is_refused_in_one_line(tmp_path, monkeypatch):
