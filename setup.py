@@ -48,10 +48,12 @@ def _toolchain():
 toolchain = _toolchain()
 
 
-def shim_sources() -> list:
-    """The shim's sources relative to the package, C files first (what is compiled), then the header."""
+def shim_sources(fmi: int = 2) -> list:
+    """The sources of the FMI ``fmi``.0 shim relative to the package (shim.h): its own ``fmiN_*.c``
+    files and the FMI-version-neutral ones (no ``fmiN_`` prefix), then the header."""
     d = PKG / SHIM_DIR
-    return [f"{SHIM_DIR}/{p.name}" for p in sorted(d.glob("*.c"))] + [f"{SHIM_DIR}/{p.name}" for p in sorted(d.glob("*.h"))]
+    c = [p.name for p in sorted(d.glob("*.c")) if p.name.startswith(f"fmi{fmi}_") or not re.match(r"fmi\d_", p.name)]
+    return [f"{SHIM_DIR}/{n}" for n in (*c, "shim.h")]
 
 
 def native_contract() -> int:

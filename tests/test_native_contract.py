@@ -54,7 +54,7 @@ def test_the_shim_compiles_cleanly_against_the_official_headers(tmp_path):
     assert not re.search(r"typedef[^;]*\bfmi2(Status|Component|Real|CallbackFunctions|Type|StatusKind)\b\s*;", SOURCE)
     # the FMI-version-neutral files do not see the FMI 2.0 headers
     for f in fmi_build.SHIM_SOURCES:
-        assert ('#include "fmi2Functions.h"' in f.read_text()) == (f.name in {"fmi2_status_shim.c", "fast_path.c"}), f
+        assert ('#include "fmi2Functions.h"' in f.read_text()) == (f.name in {"fmi2_status_shim.c", "fmi2_fast_path.c"}), f
     so = tmp_path / "shim.so"
     r = subprocess.run([*cc, "-std=gnu11", "-O2", "-shared", "-fPIC", "-fvisibility=hidden", "-Wall", "-Wextra",
                         "-Werror", f"-I{fmi2_headers()}", f"-DFTMANIP_NATIVE_CONTRACT={handover.NATIVE_CONTRACT}",
@@ -158,7 +158,7 @@ def test_a_library_built_for_another_contract_is_refused_in_one_line(tmp_path, m
 
 def test_the_contract_passes_public_names_only():
     """Every name the C code looks up in the Python side is public (no leading underscore)."""
-    fast = (fmi_build.SHIM_DIR / "fast_path.c").read_text()
+    fast = (fmi_build.SHIM_DIR / "fmi2_fast_path.c").read_text()
     names = re.findall(r'(?:GetAttrString\([^,]+,|ImportModule\(|UnicodeFromString\()\s*"([\w.]+)"', fast)
     assert {"take_pending", "native_contract", "get_span", "set_span", "direct_masks", "has_computed_outputs",
             "outputs_stale", "ftmanip.fmi.handover"} <= set(names), names

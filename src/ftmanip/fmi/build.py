@@ -41,7 +41,9 @@ from ..files import atomic_path
 
 HERE = Path(__file__).resolve().parent
 SHIM_DIR = HERE / "_shim"   # the shim's C files and header, compiled by setup.py (in a checkout and the sdist)
-SHIM_SOURCES = tuple(sorted(SHIM_DIR.glob("*.c")))
+# the FMI 2.0 shim's C files: fmi2_*.c and the FMI-version-neutral ones (_shim/shim.h; setup.py)
+SHIM_SOURCES = tuple(p for p in sorted(SHIM_DIR.glob("*.c"))
+                     if p.name.startswith("fmi2_") or not re.match(r"fmi\d_", p.name))
 SHIM_HEADER = SHIM_DIR / "shim.h"
 REAL_LIB_NAME = "pythonfmu-export.so"
 # The pythonfmu whose C++ wrapper and slave interface the shim was verified against (pyproject pins

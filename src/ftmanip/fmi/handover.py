@@ -1,7 +1,7 @@
 """Hand-over of new slaves to the status shim, and the contract between the two.
 
 The slave that pythonfmu creates inside fmi2Instantiate / fmi2Reset is taken by the shim right
-after, in the same thread, with :func:`take_pending` (``_shim/fast_path.c``, ``ftm2_fast_attach``).
+after, in the same thread, with :func:`take_pending` (``_shim/fmi2_fast_path.c``, ``ftm2_fast_attach``).
 
 The native contract, version :data:`NATIVE_CONTRACT`, is everything the shim's C code relies on
 in the Python slave, by public names only.  Change any of it and bump the number here and

@@ -15,7 +15,7 @@
  * forwarded to the importer's logger, the others only if the importer enabled logging
  * (loggingOn / fmi2SetDebugLogging). Category filtering of fmi2SetDebugLogging is not applied.
  *
- * fmi2GetReal, fmi2SetReal and fmi2DoStep take the fast path (fast_path.c) when the instance's
+ * fmi2GetReal, fmi2SetReal and fmi2DoStep take the fast path (fmi2_fast_path.c) when the instance's
  * slave was handed over.
  */
 #define _GNU_SOURCE

@@ -1,11 +1,11 @@
 /*
  * shim.h -- the one header of ftmanip's status shim: one shared library per FMU, built by setup.py
- * from every .c file of this folder, each with one job:
+ * from the C files of this folder, each with one job:
  *
  *   fmi2_status_shim.c  the FMI 2.0 front end: every fmi2 function forwarded to pythonfmu's library,
  *                       the status merged with the worst one the Python side logged; the
  *                       instantiation checks
- *   fast_path.c         fmi2GetReal / fmi2SetReal / fmi2DoStep straight to the Python slave (the
+ *   fmi2_fast_path.c    fmi2GetReal / fmi2SetReal / fmi2DoStep straight to the Python slave (the
  *                       native contract with ftmanip.fmi.handover)
  *   logger.c            the logger core: the worst status of a call, messages escaped for importers
  *   python_runtime.c    a Python for hosts that have none, started and ended on a thread of its own
@@ -13,10 +13,11 @@
  *                       gone FMUs dropped, the exit order
  *   cpython.c           the CPython functions, resolved at run time from the process
  *
- * The first part is FMI-version neutral (a front end for another FMI version reuses it and the four
- * files behind it: logger.c, python_runtime.c, loader.c, cpython.c); the FMI 2.0 part is seen by
- * files that include fmi2Functions.h before this header.  Only the FMI functions are exported
- * (-fvisibility=hidden): what is declared here stays inside the library.
+ * Files named fmiN_*.c belong to FMI N.0; the others know no FMI version.  The FMI 2.0 library is
+ * the fmi2_*.c files and the neutral ones (setup.py); a front end for another FMI version
+ * (fmi3_*.c) reuses the neutral files and the first part of this header.  The FMI 2.0 part below
+ * is seen by files that include fmi2Functions.h before this header.  Only the FMI functions are
+ * exported (-fvisibility=hidden): what is declared here stays inside the library.
  */
 #ifndef FTMANIP_SHIM_H
 #define FTMANIP_SHIM_H
@@ -163,7 +164,7 @@ static inline fmi2Status ftm2_merge(Shim* s, fmi2Status st)
 void ftm2_logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status, fmi2String category,
                  fmi2String message, ...);
 
-/* fast_path.c */
+/* fmi2_fast_path.c */
 int ftm2_fast_attach(Shim* s, char* why, size_t nwhy); /* take the new slave; 0 with why: refuse it */
 void ftm2_fast_drop(Shim* s);
 fmi2Status ftm2_fast_get_real(Shim* s, const fmi2ValueReference vr[], size_t n, fmi2Real v[]);

@@ -1,5 +1,5 @@
 /*
- * fast_path.c -- fmi2GetReal, fmi2SetReal and fmi2DoStep straight to the Python slave (FMI 2.0;
+ * fmi2_fast_path.c -- fmi2GetReal, fmi2SetReal and fmi2DoStep straight to the Python slave (FMI 2.0;
  * shim.h; docs/notes/fmi-glue.md; about 10 us per closed-loop step, docs/performance.md).
  *
  * pythonfmu's C++ wrapper looks each method up by name, builds lists element by element and scans
