@@ -22,6 +22,7 @@ import pytest
 
 from ftmanip import layout
 from ftmanip.systems import FMU_NAMES
+from ftmanip.toolchain import find_c_compiler
 
 CORRECTED = layout.ssp_dir() / "Manipulator_corrected.ssp"
 FTMANIP = [sys.executable, "-m", "ftmanip.cli"]
@@ -205,7 +206,7 @@ def plant(work, so: Path):
     so.parent.mkdir(parents=True, exist_ok=True)
     src = work / "evil.c"
     src.write_text(EVIL_C % (work / "PLANTED"))
-    subprocess.run([os.environ.get("CC", "gcc"), "-shared", "-fPIC", "-o", str(so), str(src)], check=True)
+    subprocess.run([*find_c_compiler(), "-shared", "-fPIC", "-o", str(so), str(src)], check=True)
     (so.parent / (so.name + ".sha256")).write_text(hashlib.sha256(so.read_bytes()).hexdigest() + "\n")
 
 
@@ -235,7 +236,7 @@ def test_a_native_library_built_from_another_source_is_refused_in_one_line(tmp_p
     from ftmanip.master import kernel
 
     manifest = json.loads(native.MANIFEST.read_text())
-    manifest["libraries"][native.KERNEL]["source_sha256"] = "0" * 64
+    manifest["libraries"][native.KERNEL]["sources_sha256"] = "0" * 64
     (tmp_path / "native.json").write_text(json.dumps(manifest))
     monkeypatch.setattr(native, "MANIFEST", tmp_path / "native.json")
     with pytest.raises(native.NativeMissing, match=r"^ftmanip's native library master/_kernel.so was built from "
