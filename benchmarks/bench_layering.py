@@ -42,12 +42,14 @@ ROOT = Path(__file__).resolve().parents[1]
 
 # (layer, module patterns relative to the package, "" is the package itself); first match wins
 LAYERS = (
-    ("base", ("", "files", "validation", "interrupt", "extras", "native", "layout", "results", "progress")),
+    ("base", ("", "files", "validation", "interrupt", "extras", "toolchain", "layout", "results", "progress")),
     ("laws", ("parameters", "dynamics", "observers", "controller", "baseline", "adrc", "plant", "trajectory",
               "encoder")),
     # fmi.build / validate / readme build and check FMUs from outside: tooling, not the FMUs' glue
     ("fmi", ("fmi", "fmi._guard", "fmi.handover", "fmi.interfaces", "fmi.model_description", "fmi.parameters",
-             "fmi.slave", "fmi.spans", "fmi.spec", "fmi.state", "fmi.units", "fmi.variables")),
+             "fmi.slave", "fmi.spans", "fmi.spec", "fmi.state", "fmi.units", "fmi.variables",
+             # the native libraries are checked against the contract the FMI glue keeps
+             "native")),
     ("master", ("master", "master.*")),
     ("systems", ("scenarios", "systems")),
     ("tooling", ("fmi.build", "fmi.validate", "fmi.readme", "build", "ssp", "reference", "metrics", "sweep",
