@@ -26,7 +26,7 @@ def run(enc, xs):
     """Outputs of ``enc`` along the positions ``xs`` (one sample each)."""
     out = []
     for x in xs:
-        out.append(enc.output(x))
+        out.append(enc.output(0.0, x))
         enc.advance(H)
     return out
 
@@ -47,10 +47,10 @@ def test_ideal_encoder_passes_positions_through_bit_for_bit():
     for i in range(len(EDGE)):
         x = [EDGE[i], EDGE[(i + 5) % len(EDGE)], EDGE[(i + 9) % len(EDGE)]]
         for _ in range(2):  # read twice within the sample
-            y = enc.output(x)
+            y = enc.output(0.0, x)
             assert bits(y) == bits(x)
         enc.advance(H)
-    y = enc.output([-0.0, -0.0, -0.0])
+    y = enc.output(0.0, [-0.0, -0.0, -0.0])
     assert all(math.copysign(1.0, v) == -1.0 for v in y)  # -0.0 kept, not turned into 0.0
 
 
@@ -58,7 +58,7 @@ def test_per_joint_passthrough_where_that_joint_is_ideal():
     """Noise and quantization on joint 1 only leave joints 2-3 untouched, bit for bit."""
     enc = Encoder(EncoderParams(resolution=(1e-6, 0.0, 0.0), noise_std=(1e-5, 0.0, 0.0), seed=3))
     for x in [[0.1, -0.0, 1e-310], [0.2, 1e300, -0.0]]:
-        y = enc.output(x)
+        y = enc.output(0.0, x)
         assert bits(y[1:]) == bits(x[1:])
         assert y[0] != x[0]
         enc.advance(H)
@@ -67,9 +67,9 @@ def test_per_joint_passthrough_where_that_joint_is_ideal():
 def test_output_is_a_new_list():
     enc = Encoder()
     x = [1.0, 2.0, 3.0]
-    y = enc.output(x)
+    y = enc.output(0.0, x)
     y[0] = 99.0
-    assert x == [1.0, 2.0, 3.0] and enc.output(x) == [1.0, 2.0, 3.0]
+    assert x == [1.0, 2.0, 3.0] and enc.output(0.0, x) == [1.0, 2.0, 3.0]
 
 
 # --- quantization -------------------------------------------------------------------------
@@ -87,7 +87,7 @@ def test_quantization_error_at_most_half_a_step_and_outputs_are_multiples(q):
     enc = Encoder(EncoderParams(resolution=(q, q, q)))
     for _ in range(5000):
         x = [rng.uniform(-4.0, 4.0) for _ in range(3)]
-        y = enc.output(x)
+        y = enc.output(0.0, x)
         for xj, yj in zip(x, y):
             # q/2 exactly, plus the rounding of the product q * n (one ulp of the result)
             assert abs(yj - xj) <= q / 2 + math.ulp(yj)
@@ -148,7 +148,7 @@ def test_noise_then_quantization():
     enc = Encoder(EncoderParams(resolution=(q, q, q), noise_std=(sigma, sigma, sigma), seed=4))
     ref = Encoder(EncoderParams(noise_std=(sigma, sigma, sigma), seed=4))
     for x in path(300):
-        y, noisy = enc.output(x), ref.output(x)
+        y, noisy = enc.output(0.0, x), ref.output(0.0, x)
         assert y == [quantize(v, q) for v in noisy]
         enc.advance(H)
         ref.advance(H)
@@ -168,28 +168,28 @@ def test_delay_of_whole_samples(d):
 
 def test_delay_holds_m0_at_the_first_samples_even_if_x0_is_reread():
     enc = Encoder(EncoderParams(delay=2))
-    assert enc.output([1.0, 2.0, 3.0]) == [1.0, 2.0, 3.0]
-    assert enc.output([4.0, 5.0, 6.0]) == [4.0, 5.0, 6.0]  # re-read at t_0 with a new x: m_0 is that
+    assert enc.output(0.0, [1.0, 2.0, 3.0]) == [1.0, 2.0, 3.0]
+    assert enc.output(0.0, [4.0, 5.0, 6.0]) == [4.0, 5.0, 6.0]  # re-read at t_0 with a new x: m_0 is that
     enc.advance(H)
-    assert enc.output([7.0, 8.0, 9.0]) == [4.0, 5.0, 6.0]
+    assert enc.output(0.0, [7.0, 8.0, 9.0]) == [4.0, 5.0, 6.0]
     enc.advance(H)
-    assert enc.output([0.0, 0.0, 0.0]) == [4.0, 5.0, 6.0]  # k = d = 2: m_0
+    assert enc.output(0.0, [0.0, 0.0, 0.0]) == [4.0, 5.0, 6.0]  # k = d = 2: m_0
     enc.advance(H)
-    assert enc.output([0.0, 0.0, 0.0]) == [7.0, 8.0, 9.0]  # k = 3: m_1
+    assert enc.output(0.0, [0.0, 0.0, 0.0]) == [7.0, 8.0, 9.0]  # k = 3: m_1
 
 
 # --- the sample -----------------------------------------------------------------------------
 def test_output_is_idempotent_within_a_sample_and_advance_moves_on():
     enc = Encoder(EncoderParams(noise_std=(1e-3, 1e-3, 1e-3), seed=11))
     x = [0.1, 0.2, 0.3]
-    first = enc.output(x)
+    first = enc.output(0.0, x)
     for _ in range(5):
-        assert bits(enc.output(x)) == bits(first)
-    other = enc.output([0.4, 0.5, 0.6])  # new inputs at the same sample: the same noise
+        assert bits(enc.output(0.0, x)) == bits(first)
+    other = enc.output(0.0, [0.4, 0.5, 0.6])  # new inputs at the same sample: the same noise
     assert [o - b for o, b in zip(other, [0.4, 0.5, 0.6])] == pytest.approx(
         [f - a for f, a in zip(first, x)], abs=1e-15)
     enc.advance(H)
-    assert enc.output(x) != first
+    assert enc.output(0.0, x) != first
     assert enc.sample == 1
 
 
@@ -197,7 +197,7 @@ def test_advance_needs_an_output_first():
     enc = Encoder()
     with pytest.raises(RuntimeError, match="output"):
         enc.advance(H)
-    enc.output([0.0, 0.0, 0.0])
+    enc.output(0.0, [0.0, 0.0, 0.0])
     enc.advance(H)
     with pytest.raises(RuntimeError, match="output"):
         enc.advance(H)

@@ -56,7 +56,8 @@ def test_recorded_signals_are_outputs_of_the_fmus(built, name):
     for comp, var in reference.signals(system):
         md = read_model_description(str(fmu_path(system.fmus()[comp])))
         outputs = {v.name for v in md.modelVariables if v.causality == "output"}
-        assert {f"{var}[{j}]" for j in (1, 2, 3)} <= outputs, (comp, var)
+        recorded = {c.split(".", 1)[1] for c in reference.columns(system) if c.startswith(f"{comp}.{var}")}
+        assert recorded and recorded <= outputs, (comp, var)
 
 
 @pytest.mark.parametrize("name", sorted(SYSTEMS))

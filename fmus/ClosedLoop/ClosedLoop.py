@@ -1,8 +1,9 @@
 """ClosedLoop: the corrected system (plant, finite-time controller, reference trajectory) as one
 FMI 2.0 co-simulation FMU, stepped exactly like ``ftmanip run``: Gauss-Seidel at the system's
 internal step, the controller's command u(t_k) from x(t_k) with no delay.  The models are
-ftmanip.plant, ftmanip.controller and ftmanip.trajectory, wired as ftmanip.reference wires the
-corrected system of ftmanip.systems; this file only declares the interface.
+ftmanip.plant, ftmanip.controller and ftmanip.trajectory, wired by the connections of the
+corrected system of ftmanip.systems, stepped by ftmanip.loop (the in-process loop of
+ftmanip.reference); this file declares the interface.
 
 A host step H runs H / step internal steps (H must be a multiple of ``step``).  Every parameter of
 the three components is a parameter ``component.name`` with the corrected system's value as its
@@ -13,12 +14,13 @@ import dataclasses
 
 from pythonfmu import DefaultExperiment
 
-from ftmanip.controller import ControllerParams, FiniteTimeController
+from ftmanip.controller import ControllerParams
 from ftmanip.fmi.parameters import parameter_variables, unflatten
 from ftmanip.fmi.slave import FtSlave, Var, joints, pairwise, span
-from ftmanip.plant import Plant, PlantParams
-from ftmanip.systems import SYSTEMS
-from ftmanip.trajectory import Trajectory, TrajectoryParams
+from ftmanip.loop import Loop
+from ftmanip.plant import PlantParams
+from ftmanip.systems import SYSTEMS, Component
+from ftmanip.trajectory import TrajectoryParams
 from ftmanip.validation import positive, steps_between
 
 _SYSTEM = SYSTEMS["Manipulator_corrected"]
@@ -62,15 +64,16 @@ class ClosedLoop(FtSlave):
 
     def setup(self):
         get = self.get
-        self.plant = Plant(unflatten(PlantParams, lambda n: get(f"plant.{n}")))
-        self.law = FiniteTimeController(unflatten(ControllerParams, lambda n: get(f"controller.{n}")))
-        self.traj = Trajectory(unflatten(TrajectoryParams, lambda n: get(f"trajectory.{n}")))
+        comps = tuple(Component(c.name, c.fmu, unflatten(type(c.params), lambda n, c=c: get(f"{c.name}.{n}")))
+                      for c in _SYSTEM.components)
+        self.loop = Loop(dataclasses.replace(_SYSTEM, components=comps))
         self.dt = positive("step", get("step"))
         self.t0, self.k = self.time, 0
         VR = self.VR
         self.i_ext = span(VR.plant_tau_ext)
-        self.i_out = [span(getattr(VR, f"{c}_{n}")) for c, n, _, _ in _OUTPUTS]
-        self.i_td, self.i_e = self.i_out[2], VR.plant_energy
+        self.i_out = [(span(getattr(VR, f"{c}_{n}")), (c, n)) for c, n, _, _ in _OUTPUTS]
+        self.i_out.append((VR.plant_energy, ("plant", "energy")))
+        self.i_td = self.i_out[2][0]
         self._publish()
 
     def _times(self, k):
@@ -78,40 +81,33 @@ class ClosedLoop(FtSlave):
         t = self.t0 + k * self.dt
         return t, (t if k == 0 else (self.t0 + (k - 1) * self.dt) + self.dt)
 
-    def _sample(self, k):
-        _, tf = self._times(k)
-        x = self.plant.y[0:3]
-        xd, vd, ad = self.traj.evaluate(tf)
-        return tf, x, xd, vd, ad, self.law.output(tf, x, xd, vd, ad)
-
     def _publish(self):
         v = self.values
-        tf, x, xd, vd, ad, u = self._sample(self.k)
-        law, y = self.law, self.plant.y
-        parts = (x, y[3:6], self.plant.tau_d(tf, v[self.i_ext]), xd, vd, ad, u, law.tau, law.x_hat, law.v_hat,
-                 law.taud_hat, law.s, law.omega)
-        for i, p in zip(self.i_out, parts):
-            v[i] = p
-        v[self.i_e] = self.plant.energy()
+        self.loop.fixed[("plant", "tau_ext")] = v[self.i_ext]
+        self.loop.point(self._times(self.k)[1], full=True)
+        values = self.loop.values
+        for i, key in self.i_out:
+            v[i] = values[key]
 
     def compute_outputs(self):
         v = self.values
-        v[self.i_td] = self.plant.tau_d(self._times(self.k)[1], v[self.i_ext])
+        self.loop.fixed[("plant", "tau_ext")] = v[self.i_ext]
+        v[self.i_td] = self.loop.refresh("plant", self._times(self.k)[1])["tau_d"]
 
     def step(self, t, h):
         n = steps_between(h, self.dt, "communicationStepSize")
-        ext = self.values[self.i_ext]
+        loop = self.loop
+        loop.fixed[("plant", "tau_ext")] = self.values[self.i_ext]
         for _ in range(n):
-            u = self._sample(self.k)[-1]
-            self.plant.step(self.t0 + self.k * self.dt, self.dt, u, ext)  # t_k, as _times
-            self.law.advance(self.dt)
+            tk, tf = self._times(self.k)
+            loop.point(tf)
+            loop.advance(tk, self.dt)
             self.k += 1
         self._publish()
 
     def get_internal_state(self):
-        return {"y": list(self.plant.y), "law": self.law.get_state(), "k": self.k, "t0": self.t0}
+        return {"loop": self.loop.get_state(), "k": self.k, "t0": self.t0}
 
     def set_internal_state(self, state):
-        self.plant.y = [float(q) for q in state["y"]]
-        self.law.set_state(state["law"])
+        self.loop.set_state(state["loop"])
         self.k, self.t0 = int(state["k"]), float(state["t0"])

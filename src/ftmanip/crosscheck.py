@@ -38,10 +38,11 @@ from __future__ import annotations
 import math
 import os
 import shutil
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
+from .kinds import CrossCheck as Experiment
 
 TOOL = "ftmanip"
 FMI_VERSION, FMI_TYPE, PLATFORM = "2.0", "cs", "linux64"
@@ -49,118 +50,15 @@ MAX_FILE_BYTES = 1_000_000        # validate_test_fmu: every file but the FMU
 MAX_FMU_BYTES = 10_000_000
 BAND_POINTS = 1000                # fmpy.cross_check.validate_result resamples the reference on these
 
-_J = (1, 2, 3)
+def _experiments() -> dict:
+    """{FMU: its cross-check experiment}, declared with its kind (ftmanip.kinds), in build order."""
+    from .kinds import KINDS, CLOSED_LOOP_CROSSCHECK
+    from .systems import FMU_NAMES
+
+    return {**{n: KINDS[n].crosscheck for n in FMU_NAMES}, "ClosedLoop": CLOSED_LOOP_CROSSCHECK}
 
 
-def _vec(name: str, source: str | None = None) -> dict:
-    """{name[j]: source[j]} for j = 1..3 (source None: the input is held at zero)."""
-    return {f"{name}[{j}]": (None if source is None else f"{source}[{j}]") for j in _J}
-
-
-@dataclass(frozen=True)
-class Experiment:
-    """The cross-check experiment of one FMU.
-
-    Attributes
-    ----------
-    stop, step : float
-        StopTime and StepSize (the communication step) of ``_ref.opt``; StartTime is 0.
-    columns : tuple of str
-        The variables of ``_ref.csv`` (the rules recommend at most 10).
-    source : str or None
-        The system of ``ftmanip.systems`` whose closed loop the inputs are recorded from; None for
-        an FMU whose inputs stay at zero.
-    inputs : dict
-        {FMU input: recorded column of that loop, or None for zero}; empty for an FMU without inputs.
-    input_interval : float
-        Spacing of the rows of ``_in.csv`` (a multiple of the closed loop's step).
-    why : str
-        The reason for the choices, written into the ReadMe.
-    ref_rows : int
-        Rows of ``_ref.csv`` (evenly spaced, both ends included).
-    """
-
-    stop: float
-    step: float
-    columns: tuple
-    source: str | None = None
-    inputs: dict | None = None
-    input_interval: float | None = None
-    why: str = ""
-    ref_rows: int = 501
-
-    rel_tol = 1e-6          # required by the rules; the FMUs step with fixed RK4 / sampled laws
-
-    @property
-    def ref_every(self) -> int:
-        """Communication points per reference row."""
-        n = round(self.stop / self.step)
-        if n % (self.ref_rows - 1):
-            raise ValueError(f"stop / step = {n} is not a multiple of ref_rows - 1 = {self.ref_rows - 1}")
-        return n // (self.ref_rows - 1)
-
-    @property
-    def ref_interval(self) -> float:
-        return self.stop / (self.ref_rows - 1)
-
-
-_CTRL_IN = {**_vec("x", "plant.x"), **_vec("xd", "trajectory.xd"), **_vec("vd", "trajectory.vd"),
-            **_vec("ad", "trajectory.ad")}
-
-EXPERIMENTS = {
-    "Manipulator3DOF": Experiment(
-        1.0, 1e-3, (*_vec("x"), *_vec("v"), *_vec("tau_d"), "energy"), "corrected",
-        {**_vec("u", "controller.u"), **_vec("tau_ext")}, 1e-3,
-        "The command u of the corrected closed loop (ftmanip run), one row per 1 ms step: an importer "
-        "stepping at StepSize sets exactly the values the controller applied, so the arm follows the closed "
-        "loop's trajectory (to 1e-13) instead of falling freely.  1 s: the start-up hold, the observers' "
-        "convergence and the first tracking transient."),
-    "FiniteTimeController": Experiment(
-        1.0, 1e-3, (*_vec("u"), *_vec("v_hat"), *_vec("taud_hat")), "corrected", _CTRL_IN, 1e-3,
-        "Inputs x, xd, vd, ad of the corrected closed loop at each of its 1 ms samples, stepped at that "
-        "step (the controller's sample period).  The FMU runs with its default parameters (the rules set none): t_switch = 4.2 s as in the "
-        "paper, so this 1 s is the start-up law (16) with saturation and both observers; the law (11)-(12) "
-        "is in ClosedLoop's experiment (1 s like the other components: past 4.2 s the input file would need "
-        "a coarser grid).  Reference: the "
-        "command and the observers' estimates (v_hat, taud_hat of the paper's Figs. 3 and 4), 9 variables."),
-    "ComputedTorqueController": Experiment(
-        1.0, 1e-3, ("u[1]", *_vec("x_hat"), *_vec("v_hat")), "baseline", _CTRL_IN, 1e-3,
-        "As for FiniteTimeController, recorded from the baseline closed loop (Manipulator_baseline), whose "
-        "parameters are this FMU's defaults (t_switch = 0.25 s: the PD law from then on).  Reference: the "
-        "command of joint 1 and the observer's estimates, 7 variables, at every communication point (1001 rows).  "
-        "With the tuned gains (omega_n = 300 rad/s on joints 2 and 3) u[2] and u[3] cross their whole range (7) "
-        "within one step after the switch (16), a jump that the older band check of fmpy.util.validate_result "
-        "counts as an outlier at any resolution of the reference, so they are left out; the estimates carry the "
-        "loop's behaviour.", ref_rows=1001),
-    "ComputedTorquePIDController": Experiment(
-        1.0, 1e-3, ("u[1]", *_vec("x_hat"), *_vec("v_hat")), "pid", _CTRL_IN, 1e-3,
-        "As for ComputedTorqueController, recorded from the PID closed loop (Manipulator_pid), with the same "
-        "7 variables for the same reason, at every communication point (1001 rows).", ref_rows=1001),
-    "ADRCController": Experiment(
-        1.0, 1e-3, (*_vec("u"), *_vec("v_hat"), *_vec("taud_hat")), "adrc", _CTRL_IN, 1e-3,
-        "As for ComputedTorqueController, recorded from the ADRC closed loop (Manipulator_adrc).  Reference: the "
-        "command, the extended state observer's velocity and disturbance estimates, 9 variables, at every "
-        "communication point (1001 rows), as for ComputedTorqueController.", ref_rows=1001),
-    "Encoder": Experiment(
-        1.0, 1e-3, tuple(_vec("y")), "encoder", _vec("x", "plant.x"), 1e-3,
-        "The joint positions of the encoder closed loop (Manipulator_encoder) every 1 ms, stepped at 1 ms.  "
-        "With its default parameters the encoder is ideal (no quantization, noise or delay; the rules set no "
-        "parameters), so y is x at each step: this checks the sampling and the direct feedthrough."),
-    "ReferenceTrajectory": Experiment(
-        10.0, 1e-2, (*_vec("xd"), *_vec("vd"), *_vec("ad")),
-        why="A function of time only: any step gives the same values; the DefaultExperiment's 10 s in 10 ms "
-            "steps, one per point of the band."),
-    "ClosedLoop": Experiment(
-        10.0, 1e-2, (*_vec("plant.x"), *_vec("controller.u"), *_vec("controller.taud_hat")), None,
-        _vec("plant.tau_ext"), None,
-        "The DefaultExperiment (the corrected scenario, 10 s, outputs every 10 ms; the FMU steps at 1 ms "
-        "inside, so any communication step that is a multiple of 1 ms gives the same result).  No external "
-        "torque: the input file holds plant.tau_ext at zero (FMPy's cross-check skips an FMU with inputs and "
-        "no input file).  Reference: the positions, the commands and the disturbance estimate, 9 of the 40 "
-        "outputs, at every communication point (1001 rows): with every other one, 0.3 % of taud_hat[3]'s "
-        "samples fell outside the band of fmpy.util.validate_result (the older check FMPy's cross-check "
-        "runner uses) during the observers' start-up.", ref_rows=1001),
-}
+EXPERIMENTS = _experiments()
 
 
 def model_dir(root, name: str, version: str | None = None) -> Path:

@@ -203,11 +203,13 @@ class Encoder:
             m[j] = quantize(v, q[j])
         return m
 
-    def output(self, x) -> list:
-        """The measurement published at t_k from the true position x(t_k).
+    def output(self, t, x) -> list:
+        """The measurement published at t_k from the true position x(t_k); also the attribute ``y``.
 
         Parameters
         ----------
+        t : float
+            t_k (unused: the encoder counts samples); the model protocol of ftmanip.kinds.
         x : sequence of 3 floats
             The joint positions at t_k.
 
@@ -219,7 +221,8 @@ class Encoder:
         m = self.measure(x)
         self._cache = m
         line = self._line
-        return list(line[0]) if line else list(m)
+        self.y = y = list(line[0]) if line else list(m)
+        return y
 
     def advance(self, h=None):
         """Commit m_k (from the last :meth:`output` of this sample) and move to sample k + 1.

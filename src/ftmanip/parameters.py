@@ -25,6 +25,7 @@ JOINT_UNITS = {
     "velocity": ("m/s", "rad/s", "rad/s"),
     "acceleration": ("m/s2", "rad/s2", "rad/s2"),
     "force": ("N", "N.m", "N.m"),
+    "force rate": ("N/s", "N.m/s", "N.m/s"),
     "stiffness": ("N/m", "N.m/rad", "N.m/rad"),
     "damping": ("N.s/m", "N.m.s/rad", "N.m.s/rad"),
     "1/s2": ("1/s2", "1/s2", "1/s2"),

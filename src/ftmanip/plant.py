@@ -71,7 +71,8 @@ class Plant:
     """State y = [x1, x2, x3, v1, v2, v3]; :meth:`step` advances it over [t, t + h] with the
     command ``u`` and the extra external disturbance ``tau_ext`` held."""
 
-    __slots__ = ("params", "model", "dist", "t", "y", "substep", "_k", "_c32", "_w", "_m11", "_a", "_rhs_used")
+    __slots__ = ("params", "model", "dist", "t", "y", "substep", "_k", "_c32", "_w", "_m11", "_a", "_rhs_used",
+                 "_u", "_ext")
 
     def __init__(self, params: PlantParams | None = None, c32_as_printed: bool = False):
         self.params = params or PlantParams()
@@ -114,6 +115,33 @@ class Plant:
     def reset(self):
         self.t = 0.0
         self.y = list(self.params.x0) + list(self.params.v0)
+        self._u = self._ext = (0.0, 0.0, 0.0)
+
+    # --- the model protocol of ftmanip.kinds: inputs u, tau_ext; outputs x, v, tau_d, energy ---------
+    def output(self, t, u, tau_ext):
+        """Sample the command and the external disturbance at t (held by :meth:`advance`)."""
+        self.t = t
+        self._u = u
+        self._ext = tau_ext
+
+    def advance(self, h):
+        """:meth:`step` over [t, t + h] with the sampled inputs held."""
+        self.step(self.t, h, self._u, self._ext)
+
+    @property
+    def disturbance(self):
+        """The output tau_d: :meth:`tau_d` at the sampled time and external disturbance."""
+        return self.tau_d(self.t, self._ext)
+
+    @property
+    def mechanical_energy(self):
+        return self.energy()
+
+    def get_state(self) -> dict:
+        return {"y": list(self.y)}
+
+    def set_state(self, state: dict):
+        self.y = [float(q) for q in state["y"]]
 
     @property
     def x(self):

@@ -23,14 +23,48 @@ class TrajectoryParams(Parameters):
 
 
 class Trajectory:
-    """``evaluate(t)`` returns (x_d, v_d, a_d), each a list of 3."""
+    """``evaluate(t)`` returns (x_d, v_d, a_d), each a list of 3.
 
-    __slots__ = ("params", "_rows")
+    In the model protocol of ftmanip.kinds (no inputs): :meth:`output` at t and :meth:`advance`
+    by h leave the outputs ``xd``, ``vd``, ``ad`` at t and t + h."""
+
+    __slots__ = ("params", "_rows", "t", "_te", "_out")
 
     def __init__(self, params: TrajectoryParams | None = None):
         self.params = params or TrajectoryParams()
         p = self.params
         self._rows = tuple(zip(p.amplitude, p.omega, p.phase, p.offset))
+        self.t = self._te = None
+
+    def output(self, t):
+        self.t = t
+
+    def advance(self, h):
+        self.t = self.t + h
+
+    def _at(self):
+        if self._te != self.t:  # evaluated when read, once per time
+            self._out = self.evaluate(self.t)
+            self._te = self.t
+        return self._out
+
+    @property
+    def xd(self):
+        return self._at()[0]
+
+    @property
+    def vd(self):
+        return self._at()[1]
+
+    @property
+    def ad(self):
+        return self._at()[2]
+
+    def get_state(self) -> dict:
+        return {}  # a function of time only
+
+    def set_state(self, state: dict):
+        self._te = None
 
     def evaluate(self, t):
         xd = [0.0, 0.0, 0.0]

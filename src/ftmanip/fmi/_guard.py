@@ -18,9 +18,11 @@ FTMANIP_BUILD_ENV = "FTMANIP_FMU_BUILDING"     # set by the builder while python
 # it leaves every FMU's build id unchanged.  tests/test_runtime_split.py pins this list to the
 # import closure: a module the FMUs import and the list lacks fails that test, not an FMU.
 FTMANIP_RUNTIME = (
-    "__init__.py", "adrc.py", "baseline.py", "controller.py", "dynamics.py", "encoder.py", "observers.py",
-    "parameters.py", "plant.py", "scenarios.py", "systems.py", "trajectory.py", "validation.py",
-    "fmi/__init__.py", "fmi/_guard.py", "fmi/handover.py", "fmi/interfaces.py", "fmi/model_description.py",
+    "__init__.py", "actuator.py", "adrc.py", "baseline.py", "controller.py", "dynamics.py", "encoder.py",
+    "graph.py", "kinds.py", "loop.py", "observers.py", "parameters.py", "plant.py", "scenarios.py", "systems.py",
+    "trajectory.py",
+    "validation.py",
+    "fmi/__init__.py", "fmi/_guard.py", "fmi/handover.py", "fmi/kinds.py", "fmi/model_description.py",
     "fmi/parameters.py", "fmi/slave.py", "fmi/spans.py", "fmi/spec.py", "fmi/state.py", "fmi/units.py",
     "fmi/variables.py",
 )

@@ -23,6 +23,7 @@ from fmpy.fmi1 import calloc, free
 from fmpy.fmi2 import (FMU2Slave, fmi2Boolean, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Integer, fmi2Real)
 
+from .. import graph
 from . import kernel
 from .system import Component, System
 
@@ -227,27 +228,16 @@ class _InputGroup:
 
 def dependency_order(system: System) -> list[str]:
     """Components ordered so that every direct-feedthrough input's source comes first (Kahn's
-    algorithm, stable in SSD order).  Raises ValueError on an algebraic loop."""
+    algorithm, stable in SSD order: ftmanip.graph).  Raises ValueError on an algebraic loop."""
     names = list(system.components)
-    edges = {n: set() for n in names}
-    indeg = {n: 0 for n in names}
+    edges = []
     for c in system.connections:
         ft = system.components[c.dst].feedthrough
-        direct = any(deps is None or c.dst_var in deps for deps in ft.values())
-        if direct and c.dst not in edges[c.src] and c.src != c.dst:
-            edges[c.src].add(c.dst)
-            indeg[c.dst] += 1
-    order = []
-    ready = [n for n in names if indeg[n] == 0]
-    while ready:
-        n = ready.pop(0)
-        order.append(n)
-        for m in sorted(edges[n], key=names.index):
-            indeg[m] -= 1
-            if indeg[m] == 0:
-                ready.append(m)
-    if len(order) != len(names):
-        loop = [n for n in names if n not in order]
+        if any(deps is None or c.dst_var in deps for deps in ft.values()):
+            edges.append((c.src, c.dst))
+    order, left = graph.dependency_order(names, edges)
+    if left:
+        loop = left
         undeclared = [n for n in loop if any(d is None for d in system.components[n].feedthrough.values())]
         why = (f"; {', '.join(undeclared)} declare(s) no output dependencies, which FMI 2.0 reads as every output "
                "depending on every input" if undeclared else "")
