@@ -523,10 +523,10 @@ def _drive(inst, name, t, n, h):
     for k in range(n):
         if name == PLANT:
             inst.setr(U + ["tau_ext[2]"], _torque(t) + [0.1 * math.sin(t)])
-        elif name in CONTROLLERS:
-            inst.setr(CTRL_IN, [0.1 * math.sin(10 * t + j) for j in range(12)])
-        elif name == ENC:
-            inst.setr(X, [0.1 * math.sin(10 * t + j) for j in range(3)])
+        else:  # every input of the others (controllers, sensors, actuators)
+            ins = [v for v, var in inst.model.vars.items() if var.causality == "input"]
+            if ins:
+                inst.setr(ins, [0.1 * math.sin(10 * t + j) for j in range(len(ins))])
         assert inst.step(t, h) == OK, inst.log.text()
         t += h
         rec.append(inst.get(outs))
@@ -534,13 +534,15 @@ def _drive(inst, name, t, n, h):
 
 
 NOISY_ENCODER = {"resolution[2]": 1e-4, "noise_std[1]": 1e-3, "noise_std[3]": 2e-3, "seed": 7.0, "delay": 3.0}
+# parameters that give a component a state worth restoring
+STATEFUL = {ENC: NOISY_ENCODER, "Actuator": {"T_a[1]": 2e-3, "T_a[3]": 1e-2, "rate_limit[2]": 1.0}}
 
 
 @pytest.mark.parametrize("name", ALL)
 def test_state_save_restore_serialize_standalone(make, name):
     h = 1e-4 if name in (*CONTROLLERS, ENC) else 1e-3
     a = make(name, "a")
-    assert a.init(NOISY_ENCODER if name == ENC else None) == OK
+    assert a.init(STATEFUL.get(name)) == OK
     t = 0.0
     _drive(a, name, t, 50, h)
     t = 50 * h

@@ -18,14 +18,26 @@ from ftmanip.systems import FMU_NAMES, SYSTEMS, Component, get, with_params, wit
 T = 1.0  # past the start-up switch (0.25 s): both laws and the observers run
 
 
-@pytest.mark.parametrize("name", ["Manipulator_baseline", "Manipulator_encoder", "Manipulator_pid",
-                                  "Manipulator_adrc_encoder"])
+@pytest.mark.parametrize("name", sorted(n for n in SYSTEMS if n != "Manipulator_paper"))  # paper: E2, diverges
 def test_cosimulation_equals_reference(built, name):
+    """Every system: ftmanip run and the in-process loop (the same models, wired by the same
+    connections, in the same order) agree bit for bit in every recorded column."""
     system = SYSTEMS[name]
     co = simulate(ssp.ssp_path(system), stop_time=T)
     ref = reference.simulate(system, stop_time=T)
-    assert set(ref.dtype.names) <= set(co.dtype.names)
+    assert set(ref.dtype.names) == set(co.dtype.names)
     assert np.array_equal(co["time"], ref["time"])
+    for c in ref.dtype.names:
+        assert np.array_equal(co[c], ref[c]), c
+
+
+@pytest.mark.parametrize("name", ["Manipulator_encoder", "Manipulator_actuator"])
+def test_jacobi_cosimulation_equals_jacobi_reference_through_a_third_component(built, name):
+    """Jacobi: the sensor or actuator between controller and plant gets the previous step's
+    values too (a delay per component on the path), in both loops alike."""
+    system = SYSTEMS[name]
+    co = simulate(ssp.ssp_path(system), stop_time=0.2, algorithm="jacobi")
+    ref = reference.simulate(system, stop_time=0.2, algorithm="jacobi")
     for c in ref.dtype.names:
         assert np.array_equal(co[c], ref[c]), c
 
@@ -69,7 +81,8 @@ def test_parameters_round_trip_through_their_fmi_names(name):
 
 def test_fmu_list_and_lookup():
     assert FMU_NAMES == ("Manipulator3DOF", "FiniteTimeController", "ReferenceTrajectory",
-                         "ComputedTorqueController", "Encoder", "ComputedTorquePIDController", "ADRCController")
+                         "ComputedTorqueController", "Encoder", "ComputedTorquePIDController", "ADRCController",
+                         "Actuator")
     assert get("baseline") is SYSTEMS["Manipulator_baseline"]
     with pytest.raises(ValueError, match="'corrected', 'paper'|'paper', 'corrected'"):
         get("nonesuch")

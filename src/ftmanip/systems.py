@@ -19,6 +19,9 @@ change here and in the component's own folder.
 ``Manipulator_pid_encoder``    the PID baseline fed by the same encoder
 ``Manipulator_adrc``           the same plant and reference under ADRC (extended state observer)
 ``Manipulator_adrc_encoder``   the ADRC baseline fed by the same encoder
+``Manipulator_actuator``       the corrected design driving the arm through actuators of 2 ms time
+                               constant (ftmanip.actuator); ``Manipulator_robust_actuator``,
+                               ``_baseline_actuator``, ``_pid_actuator``, ``_adrc_actuator``: the others
 =============================  ==============================================================
 """
 
@@ -28,6 +31,7 @@ import dataclasses
 import math
 from dataclasses import dataclass
 
+from .actuator import ActuatorParams
 from .adrc import ADRCParams
 from .baseline import ComputedTorqueParams, ComputedTorquePIDParams
 from .encoder import EncoderParams
@@ -117,6 +121,19 @@ def closed_loop(scenario: Scenario, controller: Component | None = None, sensor:
                              scenario, text)
 
 
+def inserted(system: SystemDescription, comp: Component, wire: tuple, name: str, what: str) -> SystemDescription:
+    """``system`` named ``name`` with ``comp`` on the 3-vector connections ``wire`` = (source,
+    output, destination, input, comp's input, comp's output): source.output -> comp ->
+    destination.input, comp placed after the source; ``what`` joins the description."""
+    a, va, b, vb, ci, co = wire
+    drop = set(joints((a, va, b, vb)))
+    conns = tuple(c for c in system.connections if c not in drop) + joints((a, va, comp.name, ci), (comp.name, co, b, vb))
+    comps = list(system.components)
+    comps.insert([c.name for c in comps].index(a) + 1, comp)
+    return dataclasses.replace(system, name=name, components=tuple(comps), connections=conns,
+                               description=system.description.replace(", scenario", f" {what}, scenario", 1))
+
+
 # computed-torque PD with the corrected scenario's observer, hold and actuator limits
 BASELINE_CONTROLLER = ComputedTorqueParams(**_shared(ComputedTorqueParams, CORRECTED.controller))
 # computed-torque PID and ADRC with the same observer (PID), hold and actuator limits
@@ -124,6 +141,8 @@ PID_CONTROLLER = ComputedTorquePIDParams(**_shared(ComputedTorquePIDParams, CORR
 ADRC_CONTROLLER = ADRCParams(**_shared(ADRCParams, CORRECTED.controller))
 # 2^18 counts per revolution on joints 2, 3; 1 um per count on the prismatic joint 1
 ENCODER = EncoderParams(resolution=(1e-6, 2 * math.pi / 2**18, 2 * math.pi / 2**18))
+# drives of 2 ms time constant (about 80 Hz bandwidth); no limits of their own: the controller's (7) act
+ACTUATOR = ActuatorParams(T_a=(2e-3, 2e-3, 2e-3))
 
 SYSTEMS = {s.name: s for s in (
     closed_loop(PAPER),
@@ -145,6 +164,11 @@ SYSTEMS = {s.name: s for s in (
           ("adrc", "ADRCController", ADRC_CONTROLLER, "active disturbance rejection control (a baseline)"))
       for sensor, suffix in ((None, ""), (Component("encoder", "Encoder", ENCODER), "_encoder"))),
 )}
+# every controller of the report driving the arm through ACTUATOR (ftmanip.actuator)
+SYSTEMS.update((n, inserted(s, Component("actuator", "Actuator", ACTUATOR), ("controller", "u", "plant", "u", "u", "tau"),
+                            n, "through actuators of 2 ms time constant"))
+               for s in [SYSTEMS[f"Manipulator_{c}"] for c in ("corrected", "robust", "baseline", "pid", "adrc")]
+               for n in [f"{s.name}_actuator".replace("_corrected", "")])
 
 # every FMU some system uses, in first-use order: what ``ftmanip build`` builds
 FMU_NAMES = tuple(dict.fromkeys(c.fmu for s in SYSTEMS.values() for c in s.components))
