@@ -7,7 +7,8 @@ import math
 import pytest
 
 from ftmanip.baseline import OMEGA_N, ComputedTorqueController, ComputedTorqueParams
-from ftmanip.controller import FiniteTimeController, saturate
+from ftmanip.controller import FiniteTimeController
+from ftmanip.laws import saturate
 from ftmanip.plant import DisturbanceParams, Plant, PlantParams
 from ftmanip.scenarios import CORRECTED, JOINT1_U_LOWER, JOINT1_U_UPPER
 from ftmanip.trajectory import Trajectory

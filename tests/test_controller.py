@@ -5,8 +5,9 @@ import math
 
 import pytest
 
-from ftmanip.controller import ControllerParams, FiniteTimeController, saturate
+from ftmanip.controller import ControllerParams, FiniteTimeController
 from ftmanip.dynamics import ManipulatorParams
+from ftmanip.laws import saturate
 from ftmanip.plant import Plant
 from ftmanip.scenarios import CORRECTED, PAPER
 from ftmanip.trajectory import Trajectory

@@ -4,7 +4,8 @@ Chen et al. (2018) apply the controller's saturated command (7) to the arm at on
 delivers it through a current loop of finite bandwidth.  Per joint j, with the command u_j held
 over each communication step [t_k, t_k + h] (zero-order hold, as every master here holds it):
 
-- torque limits: c_j = min(max(u_j, -u_lower[j]), u_upper[j]), the saturation of (7) (0: none);
+- torque limits: c_j = min(max(u_j, -u_lower[j]), u_upper[j]), the saturation (7) of the laws
+  (ftmanip.laws.saturate; 0: none);
 - a first-order lag T_a[j] tau_j' = c_j - tau_j, discretised exactly for the held c_j
   (zero-order hold): tau_j(t_k + h) = c_j + (tau_j(t_k) - c_j) exp(-h / T_a[j]), so the response
   to a step of u from tau = 0 is exactly 1 - exp(-t_k / T_a) at every sample (to rounding);
@@ -20,6 +21,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from .laws import saturate
 from .parameters import Parameters, param
 
 _exp = math.exp
@@ -50,7 +52,7 @@ class Actuator:
         self._T = tuple(p.T_a)
         self._r = tuple(r if r > 0.0 else _INF for r in p.rate_limit)
         self._hi = tuple(u if u > 0.0 else _INF for u in p.u_upper)
-        self._lo = tuple(-u if u > 0.0 else -_INF for u in p.u_lower)
+        self._lo = tuple(u if u > 0.0 else _INF for u in p.u_lower)
         self._a = None  # exp(-h / T_a) of the last step size, per joint
         self._h_a = None
         self.reset()
@@ -72,8 +74,8 @@ class Actuator:
 
     def output(self, t, u):
         """tau(t_k) from the command u(t_k); does not change the state."""
-        hi, lo, T, s = self._hi, self._lo, self._T, self.state
-        c = [min(max(u[0], lo[0]), hi[0]), min(max(u[1], lo[1]), hi[1]), min(max(u[2], lo[2]), hi[2])]
+        T, s = self._T, self.state
+        c = saturate(u, self._hi, self._lo)
         tau = list(s)
         hp = self.h_prev
         for j in range(3):

@@ -44,7 +44,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .controller import saturate
+from . import laws
 from .dynamics import ManipulatorModel, ManipulatorParams
 from .observers import LinearExtendedStateObserver
 from .parameters import Parameters, nested, param
@@ -71,23 +71,18 @@ class ADRCParams(Parameters):
                           eq="Section V")
     v_hat0: tuple = param((5.0, -6.0, -3.0), quantity="velocity", description="initial velocity estimate",
                           eq="Section V")
-    t_switch: float = param(0.25, unit="s", min=0.0, description="switch time: c_tau before, ADRC after",
-                            eq="(16)")
-    hold_kp: tuple = param((300.0, 20.0, 20.0), quantity="stiffness", min=0.0,
-                           description="c_tau: stiffness holding the joint at x(0)", eq="(16)")
-    hold_kd: tuple = param((60.0, 2.0, 1.0), quantity="damping", min=0.0,
-                           description="c_tau: damping on v_hat", eq="(16)")
-    u_upper: tuple = param((_JOINT1_U_UPPER, 80.0, 80.0), quantity="force", min=0.0, description="upper actuator limit",
-                           eq="(7)")
-    u_lower: tuple = param((_JOINT1_U_LOWER, 60.0, 60.0), quantity="force", min=0.0,
-                           description="lower actuator limit: u >= -u_lower", eq="(7)")
+    t_switch: float = laws.switch_time(0.25, "ADRC")
+    hold_kp: tuple = laws.hold_stiffness()
+    hold_kd: tuple = laws.hold_damping()
+    u_upper: tuple = laws.upper_limit((_JOINT1_U_UPPER, 80.0, 80.0))
+    u_lower: tuple = laws.lower_limit((_JOINT1_U_LOWER, 60.0, 60.0))
 
     @property
     def manipulator(self) -> ManipulatorParams:
         return self.model
 
 
-class ADRCController:
+class ADRCController(laws.ObserverEstimates):
     """ADRC law with its extended state observer.  Outputs after :meth:`output`: ``u``, ``tau``,
     ``x_hat``, ``v_hat`` (z1, z2), ``taud_hat`` (-M(x) z3, in the sign of tau_d in (1)) (lists of 3).
 
@@ -103,7 +98,7 @@ class ADRCController:
 
     def reset(self):
         p = self.params
-        self.eso = LinearExtendedStateObserver(p.omega_o, p.x_hat0, p.v_hat0)
+        self.eso = self.vobs = LinearExtendedStateObserver(p.omega_o, p.x_hat0, p.v_hat0)  # its velocity observer
         self.x_hold = [0.0, 0.0, 0.0]
         self.started = False
         self._cache = None
@@ -121,14 +116,6 @@ class ADRCController:
         self.eso.set_state(state["eso"])
         self._cache = None
 
-    @property
-    def x_hat(self):
-        return self.eso.x_hat
-
-    @property
-    def v_hat(self):
-        return self.eso.v_hat
-
     def output(self, t, x, xd, vd, ad):
         """u_k = sat(tau_k) at t_k from x(t_k) and the reference at t_k: the observer corrected
         with x(t_k), then c_tau of (16) before t_switch, the ADRC law after it; (7)."""
@@ -141,16 +128,14 @@ class ADRCController:
         z1, z2, z3 = eso.x_hat, eso.v_hat, eso.d_hat
         _, (m22, m23, m33), p, _, _ = model.at(x[2], 0.0, 0.0)  # M(x), M(x)^-1: no velocity terms
         p11, p22, p23, p33 = p
-        if t < P.t_switch - 1e-9:  # (16), as the other laws
-            kp, kd = P.hold_kp, P.hold_kd
-            tau = [kp[j] * (self.x_hold[j] - x[j]) - kd[j] * z2[j] for j in range(3)]
-            tau[0] += model.weight
+        if laws.holding(t, P.t_switch):  # (16), as the other laws
+            tau = laws.hold_torque(self.x_hold, x, z2, P.hold_kp, P.hold_kd, model.weight)
         else:                      # a - z3 through M(x), plus G(x)
             wc = P.omega_c
             a0, a1, a2 = (ad[j] + 2.0 * wc[j] * (vd[j] - z2[j]) + wc[j] * wc[j] * (xd[j] - z1[j]) - z3[j]
                           for j in range(3))
             tau = [model.m11 * a0 + model.weight, m22 * a1 + m23 * a2, m23 * a1 + m33 * a2]
-        u = saturate(tau, P.u_upper, P.u_lower)                    # (7)
+        u = laws.saturate(tau, P.u_upper, P.u_lower)               # (7)
         # the observer's known acceleration F = M^-1 (u - G): f = -M^-1 G, pu = M^-1 u
         f = [-p11 * model.weight, 0.0, 0.0]
         pu = [p11 * u[0], p22 * u[1] + p23 * u[2], p23 * u[1] + p33 * u[2]]

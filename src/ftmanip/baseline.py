@@ -49,9 +49,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .controller import DISCRETIZATIONS, saturate
+from . import laws
+from .controller import DISCRETIZATIONS
 from .dynamics import ManipulatorModel, ManipulatorParams
-from .observers import ImplicitSuperTwistingObserver, SuperTwistingObserver
 from .parameters import Parameters, nested, param
 
 # the corrected scenario's joint 1 limits (scenarios.JOINT1_U_UPPER / _LOWER, E3), repeated rather
@@ -92,24 +92,19 @@ class ComputedTorqueParams(Parameters):
     v_hat0: tuple = param((5.0, -6.0, -3.0), quantity="velocity", description="initial velocity estimate",
                           eq="Section V")
     # start-up hold (16), the corrected scenario's values
-    t_switch: float = param(0.25, unit="s", min=0.0, description="switch time: c_tau before, computed torque after",
-                            eq="(16)")
-    hold_kp: tuple = param((300.0, 20.0, 20.0), quantity="stiffness", min=0.0,
-                           description="c_tau: stiffness holding the joint at x(0)", eq="(16)")
-    hold_kd: tuple = param((60.0, 2.0, 1.0), quantity="damping", min=0.0,
-                           description="c_tau: damping on v_hat", eq="(16)")
+    t_switch: float = laws.switch_time(0.25, "computed torque")
+    hold_kp: tuple = laws.hold_stiffness()
+    hold_kd: tuple = laws.hold_damping()
     # saturation (7), the corrected scenario's limits (E3)
-    u_upper: tuple = param((_JOINT1_U_UPPER, 80.0, 80.0), quantity="force", min=0.0, description="upper actuator limit",
-                           eq="(7)")
-    u_lower: tuple = param((_JOINT1_U_LOWER, 60.0, 60.0), quantity="force", min=0.0,
-                           description="lower actuator limit: u >= -u_lower", eq="(7)")
+    u_upper: tuple = laws.upper_limit((_JOINT1_U_UPPER, 80.0, 80.0))
+    u_lower: tuple = laws.lower_limit((_JOINT1_U_LOWER, 60.0, 60.0))
 
     @property
     def manipulator(self) -> ManipulatorParams:
         return self.model
 
 
-class ComputedTorqueController:
+class ComputedTorqueController(laws.ObserverEstimates):
     """Computed-torque PD law with the velocity observer.  Outputs after :meth:`output`: ``u``,
     ``tau``, ``x_hat``, ``v_hat`` (lists of 3).
 
@@ -127,10 +122,7 @@ class ComputedTorqueController:
     # --- state ----------------------------------------------------------------------------
     def reset(self):
         p = self.params
-        if p.discretization == "implicit":
-            self.vobs = ImplicitSuperTwistingObserver(p.sto_L, p.x_hat0, p.v_hat0, known_input=p.second_order_observers)
-        else:
-            self.vobs = SuperTwistingObserver(p.sto_L, p.x_hat0, p.v_hat0)
+        self.vobs = laws.velocity_observer(p)
         self.x_hold = [0.0, 0.0, 0.0]   # position held by c_tau of (16)
         self.started = False
         self._cache = None
@@ -146,14 +138,6 @@ class ComputedTorqueController:
         self.started = bool(state["started"])
         self.vobs.set_state(state["vobs"])
         self._cache = None
-
-    @property
-    def x_hat(self):
-        return self.vobs.x_hat
-
-    @property
-    def v_hat(self):
-        return self.vobs.v_hat
 
     # --- the sample ---------------------------------------------------------------------------
     def output(self, t, x, xd, vd, ad):
@@ -174,15 +158,12 @@ class ComputedTorqueController:
 
         _, (m22, m23, m33), p, _, (h2, h3) = model.at(x[2], vh[1], vh[2])
         p11, p22, p23, p33 = p
-        if t < P.t_switch - 1e-9:  # (16), as FiniteTimeController: 1 ns slack for float-sum clocks
-            xh0 = self.x_hold
-            kp, kd = P.hold_kp, P.hold_kd
-            tau = [kp[j] * (xh0[j] - x[j]) - kd[j] * vh[j] for j in range(3)]
-            tau[0] += model.weight
+        if laws.holding(t, P.t_switch):  # (16)
+            tau = laws.hold_torque(self.x_hold, x, vh, P.hold_kp, P.hold_kd, model.weight)
         else:                      # computed torque: inverse dynamics (1) at (x, v_hat, a), tau_d = 0
             a0, a1, a2 = self.acceleration(x, xd, vd, ad, vh)
             tau = [model.m11 * a0 + model.weight, (m22 * a1 + m23 * a2) + h2, (m23 * a1 + m33 * a2) + h3]
-        u = saturate(tau, P.u_upper, P.u_lower)                   # (7)
+        u = laws.saturate(tau, P.u_upper, P.u_lower)              # (7)
         # the observer's known acceleration: f(x, v_hat) + M^-1 u (Remark 1), as FiniteTimeController
         f = [-p11 * model.weight, -(p22 * h2 + p23 * h3), -(p23 * h2 + p33 * h3)]
         pu = [p11 * u[0], p22 * u[1] + p23 * u[2], p23 * u[1] + p33 * u[2]]
@@ -280,7 +261,7 @@ class ComputedTorquePIDController(ComputedTorqueController):
         """u_k as :meth:`ComputedTorqueController.output`, with K_I xi_k in a; records which
         joints integrate over the coming step (conditional integration)."""
         u = super().output(t, x, xd, vd, ad)
-        if t < self.params.t_switch - 1e-9:
+        if laws.holding(t, self.params.t_switch):
             self._pending = None
         else:
             tau = self.tau

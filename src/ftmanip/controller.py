@@ -22,9 +22,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from . import laws
 from .dynamics import ManipulatorModel, ManipulatorParams
-from .observers import (DisturbanceObserver, ImplicitDisturbanceObserver, ImplicitSuperTwistingObserver,
-                        PaperVelocityObserver, SuperTwistingObserver, implicit_sgn_step, sgn)
+from .observers import DisturbanceObserver, ImplicitDisturbanceObserver, implicit_sgn_step, sgn
 from .parameters import Parameters, nested, param
 
 _copysign = math.copysign
@@ -87,15 +87,12 @@ class ControllerParams(Parameters):
                                                             "the super-twisting velocity extrapolated with the known "
                                                             "command change", eq="(9)")
     # start-up switch (16)
-    t_switch: float = param(4.2, unit="s", min=0.0, description="switch time Tc: c_tau before, (12) after", eq="(16)")
-    hold_kp: tuple = param((300.0, 20.0, 20.0), quantity="stiffness", min=0.0,
-                           description="c_tau: stiffness holding the joint at x(0)", eq="(16)")
-    hold_kd: tuple = param((60.0, 2.0, 1.0), quantity="damping", min=0.0,
-                           description="c_tau: damping on v_hat", eq="(16)")
+    t_switch: float = laws.switch_time(4.2, "(12)", symbol="Tc")
+    hold_kp: tuple = laws.hold_stiffness()
+    hold_kd: tuple = laws.hold_damping()
     # saturation (7)/(17)
-    u_upper: tuple = param((80.0, 80.0, 80.0), quantity="force", min=0.0, description="upper actuator limit", eq="(7)")
-    u_lower: tuple = param((60.0, 60.0, 60.0), quantity="force", min=0.0,
-                           description="lower actuator limit: u >= -u_lower", eq="(7)")
+    u_upper: tuple = laws.upper_limit((80.0, 80.0, 80.0))
+    u_lower: tuple = laws.lower_limit((60.0, 60.0, 60.0))
     # initial observer states (Section V: x_hat(0) = 0, v_hat(0) = [5, -6, -3]); z(0) = e_v(0) + w(0)
     x_hat0: tuple = param((0.0, 0.0, 0.0), quantity="position", description="initial position estimate",
                           eq="Section V")
@@ -108,12 +105,7 @@ class ControllerParams(Parameters):
         return self.model
 
 
-def saturate(tau, u_upper, u_lower):
-    """Actuator saturation, eqs (7)/(17): u = min(max(tau, -u_lower), u_upper) per joint."""
-    return [min(max(tau[j], -u_lower[j]), u_upper[j]) for j in range(3)]
-
-
-class FiniteTimeController:
+class FiniteTimeController(laws.ObserverEstimates):
     """Controller-with-observers.  Outputs after :meth:`output`: ``u``, ``tau``, ``x_hat``,
     ``v_hat``, ``taud_hat``, ``s``, ``omega`` (lists of 3).
 
@@ -132,13 +124,7 @@ class FiniteTimeController:
     # --- state ----------------------------------------------------------------------------
     def reset(self):
         p = self.params
-        if p.velocity_observer == "paper":
-            self.vobs = PaperVelocityObserver(p.sigma0, p.sigma2, p.sigma3, p.xi, p.kappa, p.beta0,
-                                              p.x_hat0, p.v_hat0)
-        elif self._implicit:
-            self.vobs = ImplicitSuperTwistingObserver(p.sto_L, p.x_hat0, p.v_hat0, known_input=p.second_order_observers)
-        else:
-            self.vobs = SuperTwistingObserver(p.sto_L, p.x_hat0, p.v_hat0)
+        self.vobs = laws.velocity_observer(p)
         if self._implicit:
             self.dobs = ImplicitDisturbanceObserver(p.k, p.gamma, p.c, trapezoidal=p.second_order_observers)
         else:
@@ -183,14 +169,6 @@ class FiniteTimeController:
         """True between :meth:`output` and :meth:`advance`: the sample t_k is computed."""
         return self._cache is not None
 
-    @property
-    def x_hat(self):
-        return self.vobs.x_hat
-
-    @property
-    def v_hat(self):
-        return self.vobs.v_hat
-
     # --- the sample ---------------------------------------------------------------------------
     def output(self, t, x, xd, vd, ad):
         """u_k = sat(tau_k) at t_k from x(t_k) and the reference at t_k; (9), (11), (12), (16), (7)."""
@@ -217,7 +195,7 @@ class FiniteTimeController:
         else:  # only the trapezoidal rule needs p(x_k) u_{k-1}
             w, phi_hat = self.dobs.estimate(ev, f, beta, vd)
         hp = self.h_prev[0]
-        mid = P.hold_midpoint and hp > 0.0 and self.started and t >= P.t_switch - 1e-9
+        mid = P.hold_midpoint and hp > 0.0 and self.started and not laws.holding(t, P.t_switch)
         if mid:
             # u_k is held over [t_k, t_k + h]: take (12) at t_k + h/2 so that the held value is the
             # interval's mean to O(h^2), not its start value (O(h)).  Prediction with a = a_d
@@ -260,11 +238,8 @@ class FiniteTimeController:
             s = [w[0] + q[0], w[1] + q[1], w[2] + q[2]]
         tau_s = [q[0] - Phi[0], q[1] - Phi[1], q[2] - Phi[2]]
 
-        if t < P.t_switch - 1e-9:  # (16): tau' = c_tau; 1 ns slack for masters whose clock is a float sum
-            xh0 = self.x_hold
-            kp, kd = P.hold_kp, P.hold_kd
-            tau = [kp[j] * (xh0[j] - x[j]) - kd[j] * vh[j] for j in range(3)]
-            tau[0] += model.weight
+        if laws.holding(t, P.t_switch):                            # (16): tau' = c_tau
+            tau = laws.hold_torque(self.x_hold, x, vh, P.hold_kp, P.hold_kd, model.weight)
         else:                                                     # (12)
             wx, wv, c2 = self._wx, self._wv, 2.0 - self._wx
             r = [0.0, 0.0, 0.0]
@@ -277,8 +252,7 @@ class FiniteTimeController:
             if P.delta_u_feedback:
                 du = self.delta_u
                 tau = [tau[0] - du[0], tau[1] - du[1], tau[2] - du[2]]
-        hi, lo = P.u_upper, P.u_lower                             # (7), as saturate()
-        u = [min(max(tau[0], -lo[0]), hi[0]), min(max(tau[1], -lo[1]), hi[1]), min(max(tau[2], -lo[2]), hi[2])]
+        u = laws.saturate(tau, P.u_upper, P.u_lower)              # (7)
         pu = [p11 * u[0], p22 * u[1] + p23 * u[2], p23 * u[1] + p33 * u[2]]
 
         self.u, self.tau, self.s, self.omega = u, tau, s, w

@@ -19,7 +19,7 @@ FTMANIP_BUILD_ENV = "FTMANIP_FMU_BUILDING"     # set by the builder while python
 # import closure: a module the FMUs import and the list lacks fails that test, not an FMU.
 FTMANIP_RUNTIME = (
     "__init__.py", "actuator.py", "adrc.py", "baseline.py", "controller.py", "dynamics.py", "encoder.py",
-    "graph.py", "kinds.py", "loop.py", "observers.py", "parameters.py", "plant.py", "scenarios.py", "systems.py",
+    "graph.py", "kinds.py", "laws.py", "loop.py", "observers.py", "parameters.py", "plant.py", "scenarios.py", "systems.py",
     "trajectory.py",
     "validation.py",
     "fmi/__init__.py", "fmi/_guard.py", "fmi/handover.py", "fmi/kinds.py", "fmi/model_description.py",
