@@ -418,8 +418,8 @@ ACTUATOR = Kind(
     "(exact zero-order-hold discretisation), a rate limit and torque limits; ideal by default",
     ActuatorParams, Actuator,
     (inp("u", "force", "commanded force/torque of joint {i}"),
-     out("tau", "force", "delivered force/torque of joint {i} (held over the step)")),
-    # tau depends on u directly where T_a = 0; declared for every joint (a parameter cannot change it)
+     out("tau", "force", "force/torque of joint {i} delivered over the step: the lag's mean over it"),
+     out("tau_lag", "force", "the lag's state at t of joint {i}", attr="x")),
     (Dependency("tau", ("u",), elementwise=True),),
     (0.0, 10.0, 1e-3),
     CrossCheck(
