@@ -14,37 +14,33 @@ import dataclasses
 
 from pythonfmu import DefaultExperiment
 
-from ftmanip.controller import ControllerParams
+from ftmanip import kinds
+from ftmanip.fmi.kinds import feedthrough, signal_variables
 from ftmanip.fmi.parameters import parameter_variables, unflatten
-from ftmanip.fmi.slave import FtSlave, Var, joints, pairwise, span
+from ftmanip.fmi.slave import FtSlave, Var, span
 from ftmanip.loop import Loop
-from ftmanip.plant import PlantParams
 from ftmanip.systems import SYSTEMS, Component
-from ftmanip.trajectory import TrajectoryParams
 from ftmanip.validation import positive, steps_between
 
 _SYSTEM = SYSTEMS["Manipulator_corrected"]
-_PARAMS = (("plant", PlantParams), ("controller", ControllerParams), ("trajectory", TrajectoryParams))
-_OUTPUTS = (  # (component, vector, quantity, description)
-    ("plant", "x", "position", "joint {i} position"),
-    ("plant", "v", "velocity", "joint {i} velocity"),
-    ("plant", "tau_d", "force", "total disturbance acting on joint {i} (model + tau_ext)"),
-    ("trajectory", "xd", "position", "reference position of joint {i}"),
-    ("trajectory", "vd", "velocity", "reference velocity of joint {i}"),
-    ("trajectory", "ad", "acceleration", "reference acceleration of joint {i}"),
-    ("controller", "u", "force", "saturated command of joint {i}, eq (7), applied from t on"),
-    ("controller", "tau", "force", "command of joint {i} before saturation, (12) or c_tau of (16)"),
-    ("controller", "x_hat", "position", "velocity observer's position estimate, joint {i}"),
-    ("controller", "v_hat", "velocity", "velocity estimate of joint {i}"),
-    ("controller", "taud_hat", "force", "filtered disturbance estimate of joint {i}"),
-    ("controller", "s", "none", "sliding variable s = w + Phi + tau_s of (11)/(22), joint {i}"),
-    ("controller", "omega", "velocity", "disturbance-observer variable w = z - e_v of (9), joint {i}"),
-)
+_KINDS = {c.name: kinds.get(c.fmu) for c in _SYSTEM.components}
+_LOOP = Loop(_SYSTEM)
+_ORDER = _LOOP.order  # plant, trajectory, controller: the outputs in stepping order
+_INPUTS = [(n, s) for n, k in _KINDS.items() for s in k.inputs if (n, s.name) in _LOOP.fixed]  # the open ones
+_OPEN = {(n, s.name) for n, s in _INPUTS}
+_OUTPUTS = [(n, s) for n in _ORDER for s in _KINDS[n].outputs if s.size] + \
+           [(n, s) for n in _ORDER for s in _KINDS[n].outputs if not s.size]
+# where this FMU words a signal otherwise than its component's FMU
+_WORDING = {("controller", "s"): "sliding variable s = w + Phi + tau_s of (11)/(22), joint {i}"}
 
 
-def _prefixed(component, cls):
-    return [dataclasses.replace(v, name=f"{component}.{v.name}")
-            for v in parameter_variables(cls, _SYSTEM.component(component).params)]
+def _named(component, rows):
+    return [dataclasses.replace(v, name=f"{component}.{v.name}") for v in rows]
+
+
+def _signal(component, s):
+    text = _WORDING.get((component, s.name))
+    return _named(component, signal_variables(s if text is None else dataclasses.replace(s, description=text)))
 
 
 class ClosedLoop(FtSlave):
@@ -53,14 +49,15 @@ class ClosedLoop(FtSlave):
     author = "ftmanip"
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=_SYSTEM.stop_time, step_size=1e-2)
     VARIABLES = [
-        *joints("plant.tau_ext", "input", "force", start=0.0, description="extra external disturbance on joint {i}"),
-        *[v for c, name, q, text in _OUTPUTS for v in joints(f"{c}.{name}", "output", q, description=text)],
-        Var("plant.energy", "output", unit="J", description="mechanical energy 0.5 v'M(x)v + (m1+m2+m3) g x1"),
-        *[v for c, cls in _PARAMS for v in _prefixed(c, cls)],
+        *[v for c, s in _INPUTS for v in _signal(c, s)],
+        *[v for c, s in _OUTPUTS for v in _signal(c, s)],
+        *[v for c in _SYSTEM.components for v in _named(c.name, parameter_variables(type(c.params), c.params))],
         Var("step", "parameter", start=_SYSTEM.step, unit="s", min=0.0,
             description="internal (Gauss-Seidel) step; a host step must be a multiple of it"),
     ]
-    FEEDTHROUGH = pairwise("plant.tau_d", "plant.tau_ext", 3)
+    # the dependencies of the inputs left open (plant.tau_d on plant.tau_ext)
+    FEEDTHROUGH = {f"{c}.{o}": [f"{c}.{i}" for i in ins] for c, k in _KINDS.items() for o, ins in feedthrough(k).items()
+                   if all((c, i.split("[")[0]) in _OPEN for i in ins)}
 
     def setup(self):
         get = self.get
@@ -71,9 +68,9 @@ class ClosedLoop(FtSlave):
         self.t0, self.k = self.time, 0
         VR = self.VR
         self.i_ext = span(VR.plant_tau_ext)
-        self.i_out = [(span(getattr(VR, f"{c}_{n}")), (c, n)) for c, n, _, _ in _OUTPUTS]
-        self.i_out.append((VR.plant_energy, ("plant", "energy")))
-        self.i_td = self.i_out[2][0]
+        self.i_out = [(span(getattr(VR, f"{c}_{s.name}")) if s.size else getattr(VR, f"{c}_{s.name}"), (c, s.name))
+                      for c, s in _OUTPUTS]
+        self.i_td = span(VR.plant_tau_d)
         self._publish()
 
     def _times(self, k):

@@ -114,7 +114,7 @@ class Actuator:
         self.tau = tau
         return tau
 
-    def advance(self, h):
+    def advance(self, h, t=None):
         """Commit the sample and move the lag to t_k + h with u(t_k) held (exact, zero-order hold)."""
         c, T, x, tau = self._c, self._T, self.x, self.tau
         a, _ = self._factors(h)

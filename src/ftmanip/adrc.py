@@ -144,7 +144,7 @@ class ADRCController(laws.ObserverEstimates):
         self._cache = (list(x), f, pu)
         return u
 
-    def advance(self, h):
+    def advance(self, h, t=None):
         """Commit the sample t_k and predict the observer to t_k + h with u_k held."""
         x, f, pu = self._cache
         self.eso.predict(h, x, f, pu)

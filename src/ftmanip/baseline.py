@@ -178,7 +178,7 @@ class ComputedTorqueController(laws.ObserverEstimates):
                 ad[1] + kd[1] * (vd[1] - vh[1]) + kp[1] * (xd[1] - x[1]),
                 ad[2] + kd[2] * (vd[2] - vh[2]) + kp[2] * (xd[2] - x[2]))
 
-    def advance(self, h):
+    def advance(self, h, t=None):
         """Commit the sample t_k and move the observer to t_k + h with u_k held."""
         x, f, pu = self._cache
         self.vobs.predict(h, x, f, pu, self.model)
@@ -269,7 +269,7 @@ class ComputedTorquePIDController(ComputedTorqueController):
             self._pending = [0.0 if u[j] != tau[j] and e[j] * (tau[j] - u[j]) > 0.0 else e[j] for j in range(3)]
         return u
 
-    def advance(self, h):
+    def advance(self, h, t=None):
         """Commit the sample: the observer as the PD's, xi_{k+1} = xi_k + h e_k where allowed."""
         e = self._pending
         super().advance(h)

@@ -270,7 +270,7 @@ class FiniteTimeController(laws.ObserverEstimates):
         self._cache = (x, vd, ad, ev, f, pu, w, phi_hat, td_raw, s, q, kappa_s)
         return u
 
-    def advance(self, h):
+    def advance(self, h, t=None):
         """Commit the sample t_k and move every state to t_k + h with u_k held."""
         x, vd, ad, ev, f, pu, w, phi_hat, td_raw, s, q, kappa_s = self._cache
         P = self.params

@@ -224,13 +224,13 @@ class Encoder:
         self.y = y = list(line[0]) if line else list(m)
         return y
 
-    def advance(self, h=None):
+    def advance(self, h=None, t=None):
         """Commit m_k (from the last :meth:`output` of this sample) and move to sample k + 1.
 
         Parameters
         ----------
-        h : float, optional
-            The step; unused (the encoder counts samples, not time), taken for the common
+        h, t : float, optional
+            The step and t_k; unused (the encoder counts samples, not time), taken for the common
             protocol of the models.
         """
         if self._cache is None:

@@ -39,9 +39,10 @@ class Model(Protocol):
        model attribute of the same name (``Signal.attr``).  It does not change the state: it may be
        called again at the same t_k with other inputs (a master iterating, an importer setting an
        input twice) and the last call counts.
-    2. :meth:`advance` commits the sample and moves the state to t_k + h with the inputs held.
-       Afterwards the outputs that depend on no input (the state outputs, e.g. the plant's x) are
-       those of t_k + h; the others wait for the next :meth:`output`.
+    2. :meth:`advance` commits the sample and moves the state from t_k (the master's: a plant
+       integrates from it) to t_k + h with the inputs held.  Afterwards the outputs that depend
+       on no input (the state outputs, e.g. the plant's x) are those of t_k + h; the others wait
+       for the next :meth:`output`.  A model without inputs needs no :meth:`output` before it.
 
     :meth:`get_state` returns every evolving state as JSON-able fresh objects (floats round-trip
     exactly through repr); :meth:`set_state` restores it bit for bit (a sample taken before it is
@@ -51,8 +52,8 @@ class Model(Protocol):
     def output(self, t: float, *inputs) -> Any:
         """Sample the inputs (each a list of the signal's values, in the kind's input order) at t."""
 
-    def advance(self, h: float) -> None:
-        """Commit the sample and move to t + h with the inputs held."""
+    def advance(self, h: float, t: float | None = None) -> None:
+        """Commit the sample and move from t (default: the sample's) to t + h, inputs held."""
 
     def get_state(self) -> dict:
         """Every evolving state, JSON-serialisable."""
@@ -209,6 +210,8 @@ class Kind:
     default_experiment : (start, stop, step)
     crosscheck : CrossCheck, optional
         The cross-check experiment (fmus/<name>/<name>_ref.csv and _in.csv).
+    summary : str
+        What its outputs are, in a few words, for the README's table of the FMUs (a readme fact).
     author : str
     """
 
@@ -220,6 +223,7 @@ class Kind:
     feedthrough: Tuple[Dependency, ...] = ()
     default_experiment: Tuple[float, float, float] = (0.0, 10.0, 1e-3)
     crosscheck: Optional[CrossCheck] = None
+    summary: str = ""
     author: str = "ftmanip"
     _index: Dict[str, Signal] = field(default=None, init=False, repr=False, compare=False)
 
@@ -396,6 +400,7 @@ ENCODER = Kind(
         "The joint positions of the encoder closed loop (Manipulator_encoder) every 1 ms, stepped at 1 ms.  "
         "With its default parameters the encoder is ideal (no quantization, noise or delay; the rules set no "
         "parameters), so y is x at each step: this checks the sampling and the direct feedthrough."),
+    summary="quantized, noisy, delayed"
 )
 
 REFERENCE_TRAJECTORY = Kind(
@@ -427,6 +432,7 @@ ACTUATOR = Kind(
         "The command u of the actuator closed loop (Manipulator_actuator) every 1 ms, stepped at 1 ms.  "
         "With its default parameters the actuator is ideal (T_a = 0, no rate limit, infinite limits), so tau "
         "is u at each step: this checks the sampling and the direct feedthrough."),
+    summary="lag T_a, rate and torque limits; tau_lag the lag's state"
 )
 
 # the corrected closed loop as one FMU (fmus/ClosedLoop)

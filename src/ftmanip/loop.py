@@ -119,8 +119,8 @@ class Loop:
             conn = [(o, a) for o, a in outs if (name, o) in connected]
             direct = kind.direct()
             # an FMU samples again before its step when an input was set after its outputs were
-            # read, or when no output it computes from its inputs was read
-            again = late or not any(o in direct for o, _ in conn)
+            # read, or when no output it computes from its inputs was read (and it has inputs)
+            again = bool(kind.inputs) and (late or not any(o in direct for o, _ in conn))
             self._plan.append((name, model, getters, conn, outs, again))
         # the inputs' start values stand for outputs not read yet (Jacobi at t_0)
         for name, _, getters, _, _, _ in self._plan:
@@ -179,7 +179,7 @@ class Loop:
             if again:
                 model.output(t, *self._inputs(getters))
         for _, model, _, _, _, _ in self._plan:
-            model.advance(h)
+            model.advance(h, t)
 
     def row(self):
         """Every output as last read, in component order (of the system) and output order."""

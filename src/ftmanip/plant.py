@@ -71,8 +71,8 @@ class Plant:
     """State y = [x1, x2, x3, v1, v2, v3]; :meth:`step` advances it over [t, t + h] with the
     command ``u`` and the extra external disturbance ``tau_ext`` held."""
 
-    __slots__ = ("params", "model", "dist", "t", "y", "substep", "_k", "_c32", "_w", "_m11", "_a", "_rhs_used",
-                 "_u", "_ext")
+    __slots__ = ("params", "model", "dist", "t", "_y", "x", "v", "substep", "_k", "_c32", "_w", "_m11", "_a",
+                 "_rhs_used", "_u", "_ext")
 
     def __init__(self, params: PlantParams | None = None, c32_as_printed: bool = False):
         self.params = params or PlantParams()
@@ -124,9 +124,6 @@ class Plant:
         self._u = u
         self._ext = tau_ext
 
-    def advance(self, h):
-        """:meth:`step` over [t, t + h] with the sampled inputs held."""
-        self.step(self.t, h, self._u, self._ext)
 
     @property
     def disturbance(self):
@@ -144,12 +141,15 @@ class Plant:
         self.y = [float(q) for q in state["y"]]
 
     @property
-    def x(self):
-        return self.y[0:3]
+    def y(self):
+        """The state [x1, x2, x3, v1, v2, v3]; setting it sets the outputs ``x`` and ``v`` too."""
+        return self._y
 
-    @property
-    def v(self):
-        return self.y[3:6]
+    @y.setter
+    def y(self, y):
+        self._y = y
+        self.x = y[0:3]
+        self.v = y[3:6]
 
     def tau_d(self, t=None, tau_ext=(0.0, 0.0, 0.0)):
         """Total disturbance acting: the model's tau_d(t, x) plus ``tau_ext``."""
@@ -187,9 +187,18 @@ class Plant:
         return self._rhs(t, y, u1 - f1, u2 - f2, u3 - f3)
 
     def step(self, t, h, u, tau_ext=(0.0, 0.0, 0.0)):
-        """Advance from t to t + h (RK4, ceil(h / substep) equal sub-steps; substep = max_step
-        without friction).  The caller's t is used (not an accumulated one) so that every master
-        sees the same disturbance times."""
+        """Advance from t to t + h with u and tau_ext held (:meth:`advance`)."""
+        self._u = u
+        self._ext = tau_ext
+        return self.advance(h, t)
+
+    def advance(self, h, t=None):
+        """Advance from t (default: the sample's) to t + h with the sampled inputs held (RK4,
+        ceil(h / substep) equal sub-steps; substep = max_step without friction).  The caller's t
+        is used (not an accumulated one) so that every master sees the same disturbance times."""
+        if t is None:
+            t = self.t
+        u, tau_ext = self._u, self._ext
         n = max(1, math.ceil(h / self.substep - 1e-9))
         if n > MAX_SUBSTEPS:
             raise ValueError(f"a step of h = {h:g} s needs {n:.3g} RK4 sub-steps of {self.substep:g} s: the limit is "

@@ -64,7 +64,7 @@ def is_fast(name: str) -> bool:
     kind, _, arg = name.partition(" ")
     if kind == "study":
         return arg in STUDIES and STUDIES[arg][1]
-    return kind in ("summary", "crosscheck")
+    return kind in ("summary", "crosscheck", "fmus")
 
 
 def generate(name: str, root: Path, check: bool = False) -> str:
@@ -94,6 +94,8 @@ def generate(name: str, root: Path, check: bool = False) -> str:
         from .crosscheck import markdown
 
         return markdown(root)
+    if kind == "fmus":
+        return fmu_table()
     if kind == "external":
         p = subprocess.run([sys.executable, "-m", "ftmanip.external", *shlex.split(arg)], cwd=root,
                            capture_output=True, text=True)
@@ -111,7 +113,26 @@ def generate(name: str, root: Path, check: bool = False) -> str:
             raise ValueError(f"generated block {name!r}: {script} failed: "
                              f"{(p.stderr.strip().splitlines() or ['no output'])[-1]}")
         return p.stdout.strip()
-    raise ValueError(f"generated block {name!r}: unknown kind {kind!r} (allowed: study, summary, sweep, tuning, bench, crosscheck, external)")
+    raise ValueError(f"generated block {name!r}: unknown kind {kind!r} (allowed: study, summary, sweep, tuning, bench, crosscheck, fmus, external)")
+
+
+def fmu_table() -> str:
+    """The README's table of the FMUs: each kind's signals and readme facts (ftmanip.kinds), then
+    ClosedLoop."""
+    from .kinds import KINDS
+    from .systems import FMU_NAMES
+
+    def names(signals):
+        return ", ".join(f"`{s.name}[j]`" if s.size else f"`{s.name}`" for s in signals)
+
+    rows = ["| FMU | inputs | outputs | readme |", "|---|---|---|---|"]
+    for name in FMU_NAMES:
+        k = KINDS[name]
+        outs = names(k.outputs) + (f" ({k.summary})" if k.summary else "")
+        rows.append(f"| `{name}` | {names(k.inputs)} | {outs} | [fmus/{name}/readme.md](fmus/{name}/readme.md) |")
+    rows.append("| `ClosedLoop` (the corrected system in one FMU) | `plant.tau_ext[j]` | every output as "
+                "`component.variable[j]` | [fmus/ClosedLoop/readme.md](fmus/ClosedLoop/readme.md) |")
+    return "\n".join(rows)
 
 
 def regenerate(root: Path, only=None, fast: bool = False, check: bool = False, log=print) -> list[Finding]:

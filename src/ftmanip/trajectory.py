@@ -25,46 +25,30 @@ class TrajectoryParams(Parameters):
 class Trajectory:
     """``evaluate(t)`` returns (x_d, v_d, a_d), each a list of 3.
 
-    In the model protocol of ftmanip.kinds (no inputs): :meth:`output` at t and :meth:`advance`
-    by h leave the outputs ``xd``, ``vd``, ``ad`` at t and t + h."""
+    In the model protocol of ftmanip.kinds (no inputs): after :meth:`output` at t or
+    :meth:`advance` to t + h the outputs ``xd``, ``vd``, ``ad`` are those of that time."""
 
-    __slots__ = ("params", "_rows", "t", "_te", "_out")
+    __slots__ = ("params", "_rows", "t", "xd", "vd", "ad")
 
     def __init__(self, params: TrajectoryParams | None = None):
         self.params = params or TrajectoryParams()
         p = self.params
         self._rows = tuple(zip(p.amplitude, p.omega, p.phase, p.offset))
-        self.t = self._te = None
+        self.t = None
 
     def output(self, t):
-        self.t = t
+        if t != self.t:
+            self.t = t
+            self.xd, self.vd, self.ad = self.evaluate(t)
 
-    def advance(self, h):
-        self.t = self.t + h
-
-    def _at(self):
-        if self._te != self.t:  # evaluated when read, once per time
-            self._out = self.evaluate(self.t)
-            self._te = self.t
-        return self._out
-
-    @property
-    def xd(self):
-        return self._at()[0]
-
-    @property
-    def vd(self):
-        return self._at()[1]
-
-    @property
-    def ad(self):
-        return self._at()[2]
+    def advance(self, h, t=None):
+        self.output((self.t if t is None else t) + h)
 
     def get_state(self) -> dict:
         return {}  # a function of time only
 
     def set_state(self, state: dict):
-        self._te = None
+        self.t = None
 
     def evaluate(self, t):
         xd = [0.0, 0.0, 0.0]

@@ -13,6 +13,7 @@ follow the signals, from the kind's parameter class.  An FMU script is then::
 
 from __future__ import annotations
 
+from operator import itemgetter
 from typing import Dict, List
 
 from pythonfmu import DefaultExperiment
@@ -81,49 +82,62 @@ class KindSlave(FtSlave):
 
     def setup(self):
         kind = self.KIND
-        self.model = kind.model(unflatten(kind.params, self.get))
+        model = self.model = kind.model(unflatten(kind.params, self.get))
         VR = self.VR
 
         def where(s):
             vr = getattr(VR, s.name)
             return vr if s.size == 0 else span(vr)
 
+        def publisher(signals):  # values[i] = model.<attribute> for each, or None for none
+            pairs = [(where(s), s.attribute) for s in signals]
+            return tuple(pairs) or None
+
         direct = kind.direct()
-        self._k_inputs = [where(s) for s in kind.inputs]
-        self._k_eager = [(where(s), s.attribute) for s in kind.outputs if s.name in direct and not s.lazy]
-        self._k_lazy = [(where(s), s.attribute) for s in kind.outputs if s.lazy]
-        self._k_state = [(where(s), s.attribute) for s in kind.state_outputs()]
-        # without direct outputs a set input does not mark the outputs stale: sample at every step
-        self._k_always = bool(self._k_inputs) and not direct
+        ins = [where(s) for s in kind.inputs]
+        # the inputs as one tuple of slices of values (itemgetter takes slices)
+        get_in = (lambda v: ()) if not ins else (lambda v, g=itemgetter(ins[0]): (g(v),)) if len(ins) == 1 \
+            else itemgetter(*ins)
+        outs = kind.outputs
+        self._k = (model, get_in,
+                   publisher([s for s in outs if s.name in direct and not s.lazy]),
+                   publisher([s for s in outs if s.lazy]),
+                   publisher(kind.state_outputs()),
+                   # without direct outputs a set input does not mark the outputs stale: sample every step
+                   bool(ins) and not direct, bool(ins))
         self._k_fresh = False
         self.compute_outputs()
-        self._publish(self._k_state)
+        self._publish(self._k[4])
 
-    def _sample(self, t):
-        v = self.values
-        self.model.output(t, *[v[i] for i in self._k_inputs])
-        self._k_fresh = True
-
-    def _publish(self, outputs):
-        v, m = self.values, self.model
-        for i, name in outputs:
-            v[i] = getattr(m, name)
+    def _publish(self, pairs):
+        if pairs:
+            v, m = self.values, self._k[0]
+            for i, name in pairs:
+                v[i] = getattr(m, name)
 
     def compute_outputs(self):
-        self._sample(self.time)
-        self._publish(self._k_eager)
+        k, v = self._k, self.values
+        model = k[0]
+        model.output(self._time, *k[1](v))
+        self._k_fresh = True
+        eager = k[2]
+        if eager:
+            for i, name in eager:
+                v[i] = getattr(model, name)
 
     def compute_lazy_outputs(self):
-        self._publish(self._k_lazy)
+        self._publish(self._k[3])
 
     def step(self, t, h):
-        if self._k_always or not self._k_fresh or self.outputs_stale:
-            # the sample of t_k (the master's t_k: the plant integrates from it), also when no output was read
-            self._sample(t)
-        self.model.advance(h)
+        model, get_in, _, _, state, always, has_inputs = self._k
+        if has_inputs and (always or not self._k_fresh or self._dirty):
+            model.output(t, *get_in(self.values))  # the sample of t_k, also when no output was read
+        model.advance(h, t)  # from the master's t_k: a plant integrates from it
         self._k_fresh = False
-        if self._k_state:
-            self._publish(self._k_state)
+        if state:
+            v = self.values
+            for i, name in state:
+                v[i] = getattr(model, name)
 
     def get_internal_state(self):
         return self.model.get_state()
