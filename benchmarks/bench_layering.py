@@ -42,16 +42,17 @@ ROOT = Path(__file__).resolve().parents[1]
 
 # (layer, module patterns relative to the package, "" is the package itself); first match wins
 LAYERS = (
-    ("base", ("", "files", "validation", "interrupt", "extras", "toolchain", "layout", "results", "progress")),
+    ("base", ("", "files", "validation", "interrupt", "extras", "toolchain", "layout", "results", "progress", "signals", "graph")),
     ("laws", ("parameters", "dynamics", "observers", "controller", "baseline", "adrc", "plant", "trajectory",
-              "encoder")),
+              "encoder", "actuator", "laws", "kinds")),
     # fmi.build / validate / readme build and check FMUs from outside: tooling, not the FMUs' glue
     ("fmi", ("fmi", "fmi._guard", "fmi.handover", "fmi.interfaces", "fmi.model_description", "fmi.parameters",
-             "fmi.slave", "fmi.spans", "fmi.spec", "fmi.state", "fmi.units", "fmi.variables",
+             "fmi.slave", "fmi.spans", "fmi.spec", "fmi.state", "fmi.units", "fmi.variables", "fmi.kinds",
              # the native libraries are checked against the contract the FMI glue keeps
              "native")),
     ("master", ("master", "master.*")),
-    ("systems", ("scenarios", "systems")),
+    # loop: the in-process run of a system description (the reference, ClosedLoop)
+    ("systems", ("scenarios", "systems", "loop")),
     ("tooling", ("fmi.build", "fmi.validate", "fmi.readme", "build", "ssp", "reference", "metrics", "sweep",
                  "sweep.*", "sweepspec", "cluster", "crosscheck", "studies", "report", "tuning", "sensitivity",
                  "comparison", "plot", "export", "external")),

@@ -1,8 +1,9 @@
 """ClosedLoop: the corrected system (plant, finite-time controller, reference trajectory) as one
 FMI 2.0 co-simulation FMU, stepped exactly like ``ftmanip run``: Gauss-Seidel at the system's
 internal step, the controller's command u(t_k) from x(t_k) with no delay.  The models are
-ftmanip.plant, ftmanip.controller and ftmanip.trajectory, wired as ftmanip.reference wires the
-corrected system of ftmanip.systems; this file only declares the interface.
+ftmanip.plant, ftmanip.controller and ftmanip.trajectory, wired by the connections of the
+corrected system of ftmanip.systems, stepped by ftmanip.loop (the in-process loop of
+ftmanip.reference); this file declares the interface.
 
 A host step H runs H / step internal steps (H must be a multiple of ``step``).  Every parameter of
 the three components is a parameter ``component.name`` with the corrected system's value as its
@@ -13,36 +14,33 @@ import dataclasses
 
 from pythonfmu import DefaultExperiment
 
-from ftmanip.controller import ControllerParams, FiniteTimeController
+from ftmanip import kinds
+from ftmanip.fmi.kinds import feedthrough, signal_variables
 from ftmanip.fmi.parameters import parameter_variables, unflatten
-from ftmanip.fmi.slave import FtSlave, Var, joints, pairwise, span
-from ftmanip.plant import Plant, PlantParams
-from ftmanip.systems import SYSTEMS
-from ftmanip.trajectory import Trajectory, TrajectoryParams
+from ftmanip.fmi.slave import FtSlave, Var, span
+from ftmanip.loop import Loop
+from ftmanip.systems import SYSTEMS, Component
 from ftmanip.validation import positive, steps_between
 
 _SYSTEM = SYSTEMS["Manipulator_corrected"]
-_PARAMS = (("plant", PlantParams), ("controller", ControllerParams), ("trajectory", TrajectoryParams))
-_OUTPUTS = (  # (component, vector, quantity, description)
-    ("plant", "x", "position", "joint {i} position"),
-    ("plant", "v", "velocity", "joint {i} velocity"),
-    ("plant", "tau_d", "force", "total disturbance acting on joint {i} (model + tau_ext)"),
-    ("trajectory", "xd", "position", "reference position of joint {i}"),
-    ("trajectory", "vd", "velocity", "reference velocity of joint {i}"),
-    ("trajectory", "ad", "acceleration", "reference acceleration of joint {i}"),
-    ("controller", "u", "force", "saturated command of joint {i}, eq (7), applied from t on"),
-    ("controller", "tau", "force", "command of joint {i} before saturation, (12) or c_tau of (16)"),
-    ("controller", "x_hat", "position", "velocity observer's position estimate, joint {i}"),
-    ("controller", "v_hat", "velocity", "velocity estimate of joint {i}"),
-    ("controller", "taud_hat", "force", "filtered disturbance estimate of joint {i}"),
-    ("controller", "s", "none", "sliding variable s = w + Phi + tau_s of (11)/(22), joint {i}"),
-    ("controller", "omega", "velocity", "disturbance-observer variable w = z - e_v of (9), joint {i}"),
-)
+_KINDS = {c.name: kinds.get(c.fmu) for c in _SYSTEM.components}
+_LOOP = Loop(_SYSTEM)
+_ORDER = _LOOP.order  # plant, trajectory, controller: the outputs in stepping order
+_INPUTS = [(n, s) for n, k in _KINDS.items() for s in k.inputs if (n, s.name) in _LOOP.fixed]  # the open ones
+_OPEN = {(n, s.name) for n, s in _INPUTS}
+_OUTPUTS = [(n, s) for n in _ORDER for s in _KINDS[n].outputs if s.size] + \
+           [(n, s) for n in _ORDER for s in _KINDS[n].outputs if not s.size]
+# where this FMU words a signal otherwise than its component's FMU
+_WORDING = {("controller", "s"): "sliding variable s = w + Phi + tau_s of (11)/(22), joint {i}"}
 
 
-def _prefixed(component, cls):
-    return [dataclasses.replace(v, name=f"{component}.{v.name}")
-            for v in parameter_variables(cls, _SYSTEM.component(component).params)]
+def _named(component, rows):
+    return [dataclasses.replace(v, name=f"{component}.{v.name}") for v in rows]
+
+
+def _signal(component, s):
+    text = _WORDING.get((component, s.name))
+    return _named(component, signal_variables(s if text is None else dataclasses.replace(s, description=text)))
 
 
 class ClosedLoop(FtSlave):
@@ -51,26 +49,28 @@ class ClosedLoop(FtSlave):
     author = "ftmanip"
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=_SYSTEM.stop_time, step_size=1e-2)
     VARIABLES = [
-        *joints("plant.tau_ext", "input", "force", start=0.0, description="extra external disturbance on joint {i}"),
-        *[v for c, name, q, text in _OUTPUTS for v in joints(f"{c}.{name}", "output", q, description=text)],
-        Var("plant.energy", "output", unit="J", description="mechanical energy 0.5 v'M(x)v + (m1+m2+m3) g x1"),
-        *[v for c, cls in _PARAMS for v in _prefixed(c, cls)],
+        *[v for c, s in _INPUTS for v in _signal(c, s)],
+        *[v for c, s in _OUTPUTS for v in _signal(c, s)],
+        *[v for c in _SYSTEM.components for v in _named(c.name, parameter_variables(type(c.params), c.params))],
         Var("step", "parameter", start=_SYSTEM.step, unit="s", min=0.0,
             description="internal (Gauss-Seidel) step; a host step must be a multiple of it"),
     ]
-    FEEDTHROUGH = pairwise("plant.tau_d", "plant.tau_ext", 3)
+    # the dependencies of the inputs left open (plant.tau_d on plant.tau_ext)
+    FEEDTHROUGH = {f"{c}.{o}": [f"{c}.{i}" for i in ins] for c, k in _KINDS.items() for o, ins in feedthrough(k).items()
+                   if all((c, i.split("[")[0]) in _OPEN for i in ins)}
 
     def setup(self):
         get = self.get
-        self.plant = Plant(unflatten(PlantParams, lambda n: get(f"plant.{n}")))
-        self.law = FiniteTimeController(unflatten(ControllerParams, lambda n: get(f"controller.{n}")))
-        self.traj = Trajectory(unflatten(TrajectoryParams, lambda n: get(f"trajectory.{n}")))
+        comps = tuple(Component(c.name, c.fmu, unflatten(type(c.params), lambda n, c=c: get(f"{c.name}.{n}")))
+                      for c in _SYSTEM.components)
+        self.loop = Loop(dataclasses.replace(_SYSTEM, components=comps))
         self.dt = positive("step", get("step"))
         self.t0, self.k = self.time, 0
         VR = self.VR
         self.i_ext = span(VR.plant_tau_ext)
-        self.i_out = [span(getattr(VR, f"{c}_{n}")) for c, n, _, _ in _OUTPUTS]
-        self.i_td, self.i_e = self.i_out[2], VR.plant_energy
+        self.i_out = [(span(getattr(VR, f"{c}_{s.name}")) if s.size else getattr(VR, f"{c}_{s.name}"), (c, s.name))
+                      for c, s in _OUTPUTS]
+        self.i_td = span(VR.plant_tau_d)
         self._publish()
 
     def _times(self, k):
@@ -78,40 +78,33 @@ class ClosedLoop(FtSlave):
         t = self.t0 + k * self.dt
         return t, (t if k == 0 else (self.t0 + (k - 1) * self.dt) + self.dt)
 
-    def _sample(self, k):
-        _, tf = self._times(k)
-        x = self.plant.y[0:3]
-        xd, vd, ad = self.traj.evaluate(tf)
-        return tf, x, xd, vd, ad, self.law.output(tf, x, xd, vd, ad)
-
     def _publish(self):
         v = self.values
-        tf, x, xd, vd, ad, u = self._sample(self.k)
-        law, y = self.law, self.plant.y
-        parts = (x, y[3:6], self.plant.tau_d(tf, v[self.i_ext]), xd, vd, ad, u, law.tau, law.x_hat, law.v_hat,
-                 law.taud_hat, law.s, law.omega)
-        for i, p in zip(self.i_out, parts):
-            v[i] = p
-        v[self.i_e] = self.plant.energy()
+        self.loop.fixed[("plant", "tau_ext")] = v[self.i_ext]
+        self.loop.point(self._times(self.k)[1], full=True)
+        values = self.loop.values
+        for i, key in self.i_out:
+            v[i] = values[key]
 
     def compute_outputs(self):
         v = self.values
-        v[self.i_td] = self.plant.tau_d(self._times(self.k)[1], v[self.i_ext])
+        self.loop.fixed[("plant", "tau_ext")] = v[self.i_ext]
+        v[self.i_td] = self.loop.refresh("plant", self._times(self.k)[1])["tau_d"]
 
     def step(self, t, h):
         n = steps_between(h, self.dt, "communicationStepSize")
-        ext = self.values[self.i_ext]
+        loop = self.loop
+        loop.fixed[("plant", "tau_ext")] = self.values[self.i_ext]
         for _ in range(n):
-            u = self._sample(self.k)[-1]
-            self.plant.step(self.t0 + self.k * self.dt, self.dt, u, ext)  # t_k, as _times
-            self.law.advance(self.dt)
+            tk, tf = self._times(self.k)
+            loop.point(tf)
+            loop.advance(tk, self.dt)
             self.k += 1
         self._publish()
 
     def get_internal_state(self):
-        return {"y": list(self.plant.y), "law": self.law.get_state(), "k": self.k, "t0": self.t0}
+        return {"loop": self.loop.get_state(), "k": self.k, "t0": self.t0}
 
     def set_internal_state(self, state):
-        self.plant.y = [float(q) for q in state["y"]]
-        self.law.set_state(state["law"])
+        self.loop.set_state(state["loop"])
         self.k, self.t0 = int(state["k"]), float(state["t0"])

@@ -20,6 +20,9 @@ change here and in the component's own folder.
 ``Manipulator_pid_encoder``    the PID baseline fed by the same encoder
 ``Manipulator_adrc``           the same plant and reference under ADRC (extended state observer)
 ``Manipulator_adrc_encoder``   the ADRC baseline fed by the same encoder
+``Manipulator_actuator``       the corrected design driving the arm through actuators of 2 ms time
+                               constant (ftmanip.actuator); ``Manipulator_robust_actuator``,
+                               ``_baseline_actuator``, ``_pid_actuator``, ``_adrc_actuator``: the others
 =============================  ==============================================================
 """
 
@@ -29,11 +32,13 @@ import dataclasses
 import math
 from dataclasses import dataclass
 
+from .actuator import ActuatorParams
 from .adrc import ADRCParams
 from .baseline import ComputedTorqueParams, ComputedTorquePIDParams
 from .encoder import EncoderParams
 from .parameters import flatten
 from .scenarios import CORRECTED, PAPER, ROBUST, Scenario
+from .signals import SIGNALS, Signals  # noqa: F401  (the systems' signal names, re-exported)
 
 
 @dataclass(frozen=True)
@@ -46,65 +51,6 @@ class Component:
     params: object
 
 
-class _Signal:
-    """A vector signal of :class:`Signals`: the output ``variable`` of the component in ``role``."""
-
-    def __init__(self, role: str, variable: str, doc: str):
-        self.role, self.variable, self.__doc__ = role, variable, doc
-
-    def __get__(self, signals, owner=None):
-        return self if signals is None else f"{getattr(signals, self.role)}.{self.variable}"
-
-
-@dataclass(frozen=True)
-class Signals:
-    """The closed loop's signals by role, for whatever reads a result (metrics, sweeps, the CLI,
-    the cross-check, plots): each a 3-vector output of one component, whose result columns are
-    ``<component>.<variable>[j]``, j = 1, 2, 3.  The fields are the components' names, the rest
-    derives from them: ``SIGNALS.x == "plant.x"``, ``SIGNALS.column(SIGNALS.x, 1) == "plant.x[1]"``.
-    A system's own names: :attr:`SystemDescription.signals`."""
-
-    plant: str = "plant"
-    trajectory: str = "trajectory"
-    controller: str = "controller"
-
-    x = _Signal("plant", "x", "joint positions x (m, rad)")
-    v = _Signal("plant", "v", "joint velocities v")
-    tau_d = _Signal("plant", "tau_d", "the disturbance tau_d acting on the arm, (1)")
-    tau_ext = _Signal("plant", "tau_ext", "the plant's external torque input")
-    xd = _Signal("trajectory", "xd", "the reference x_d")
-    vd = _Signal("trajectory", "vd", "its velocity")
-    ad = _Signal("trajectory", "ad", "its acceleration")
-    u = _Signal("controller", "u", "the applied command: tau limited by the actuator, (7)")
-    tau = _Signal("controller", "tau", "the law's torque before the limits")
-    x_hat = _Signal("controller", "x_hat", "the velocity observer's position estimate, (13)-(15)")
-    v_hat = _Signal("controller", "v_hat", "the velocity estimate, (13)-(15)")
-    taud_hat = _Signal("controller", "taud_hat", "the disturbance estimate, (9)")
-    s = _Signal("controller", "s", "the sliding variable, (11)")
-    omega = _Signal("controller", "omega", "the disturbance observer's w = z - e_v, (9)")
-
-    @staticmethod
-    def column(signal: str, j: int) -> str:
-        """The result column of joint ``j`` (1, 2, 3) of ``signal``."""
-        return f"{signal}[{j}]"
-
-    @staticmethod
-    def columns(signal: str) -> tuple:
-        return tuple(f"{signal}[{j}]" for j in (1, 2, 3))
-
-    @staticmethod
-    def has(result, signal: str) -> bool:
-        """Whether ``result`` (a structured array) records ``signal`` (a law without the
-        estimate, a component swapped for another: not every signal is there)."""
-        return f"{signal}[1]" in (result.dtype.names or ())
-
-    @staticmethod
-    def of(component: str, variable: str) -> str:
-        """A variable of a component, as SSP overrides and sweep factors name it (``controller.beta0``)."""
-        return f"{component}.{variable}"
-
-
-SIGNALS = Signals()  # the names of every system of this module (:func:`closed_loop`)
 
 
 @dataclass(frozen=True)
@@ -188,6 +134,19 @@ def closed_loop(scenario: Scenario, controller: Component | None = None, sensor:
                              scenario, text)
 
 
+def inserted(system: SystemDescription, comp: Component, wire: tuple, name: str, what: str) -> SystemDescription:
+    """``system`` named ``name`` with ``comp`` on the 3-vector connections ``wire`` = (source,
+    output, destination, input, comp's input, comp's output): source.output -> comp ->
+    destination.input, comp placed after the source; ``what`` joins the description."""
+    a, va, b, vb, ci, co = wire
+    drop = set(joints((a, va, b, vb)))
+    conns = tuple(c for c in system.connections if c not in drop) + joints((a, va, comp.name, ci), (comp.name, co, b, vb))
+    comps = list(system.components)
+    comps.insert([c.name for c in comps].index(a) + 1, comp)
+    return dataclasses.replace(system, name=name, components=tuple(comps), connections=conns,
+                               description=system.description.replace(", scenario", f" {what}, scenario", 1))
+
+
 # computed-torque PD with the corrected scenario's observer, hold and actuator limits
 BASELINE_CONTROLLER = ComputedTorqueParams(**_shared(ComputedTorqueParams, CORRECTED.controller))
 # computed-torque PID and ADRC with the same observer (PID), hold and actuator limits
@@ -195,6 +154,8 @@ PID_CONTROLLER = ComputedTorquePIDParams(**_shared(ComputedTorquePIDParams, CORR
 ADRC_CONTROLLER = ADRCParams(**_shared(ADRCParams, CORRECTED.controller))
 # 2^18 counts per revolution on joints 2, 3; 1 um per count on the prismatic joint 1
 ENCODER = EncoderParams(resolution=(1e-6, 2 * math.pi / 2**18, 2 * math.pi / 2**18))
+# drives of 2 ms time constant (about 80 Hz bandwidth); no limits of their own: the controller's (7) act
+ACTUATOR = ActuatorParams(T_a=(2e-3, 2e-3, 2e-3))
 
 SYSTEMS = {s.name: s for s in (
     closed_loop(PAPER),
@@ -216,6 +177,11 @@ SYSTEMS = {s.name: s for s in (
           ("adrc", "ADRCController", ADRC_CONTROLLER, "active disturbance rejection control (a baseline)"))
       for sensor, suffix in ((None, ""), (Component("encoder", "Encoder", ENCODER), "_encoder"))),
 )}
+# every controller of the report driving the arm through ACTUATOR (ftmanip.actuator)
+SYSTEMS.update((n, inserted(s, Component("actuator", "Actuator", ACTUATOR), ("controller", "u", "plant", "u", "u", "tau"),
+                            n, "through actuators of 2 ms time constant"))
+               for s in [SYSTEMS[f"Manipulator_{c}"] for c in ("corrected", "robust", "baseline", "pid", "adrc")]
+               for n in [f"{s.name}_actuator".replace("_corrected", "")])
 
 # every FMU some system uses, in first-use order: what ``ftmanip build`` builds
 FMU_NAMES = tuple(dict.fromkeys(c.fmu for s in SYSTEMS.values() for c in s.components))

@@ -23,14 +23,32 @@ class TrajectoryParams(Parameters):
 
 
 class Trajectory:
-    """``evaluate(t)`` returns (x_d, v_d, a_d), each a list of 3."""
+    """``evaluate(t)`` returns (x_d, v_d, a_d), each a list of 3.
 
-    __slots__ = ("params", "_rows")
+    In the model protocol of ftmanip.kinds (no inputs): after :meth:`output` at t or
+    :meth:`advance` to t + h the outputs ``xd``, ``vd``, ``ad`` are those of that time."""
+
+    __slots__ = ("params", "_rows", "t", "xd", "vd", "ad")
 
     def __init__(self, params: TrajectoryParams | None = None):
         self.params = params or TrajectoryParams()
         p = self.params
         self._rows = tuple(zip(p.amplitude, p.omega, p.phase, p.offset))
+        self.t = None
+
+    def output(self, t):
+        if t != self.t:
+            self.t = t
+            self.xd, self.vd, self.ad = self.evaluate(t)
+
+    def advance(self, h, t=None):
+        self.output((self.t if t is None else t) + h)
+
+    def get_state(self) -> dict:
+        return {}  # a function of time only
+
+    def set_state(self, state: dict):
+        self.t = None
 
     def evaluate(self, t):
         xd = [0.0, 0.0, 0.0]
