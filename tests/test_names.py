@@ -24,8 +24,13 @@ def test_the_signals_are_the_systems_components_and_wires(system):
         for role in ("taud_hat", "s", "omega"):
             assert set(s.columns(getattr(s, role))) <= cols, role
     wires = {(a + "." + va, b + "." + vb) for a, va, b, vb in system.connections}
+    feeds = {b: a for a, b in wires}  # input: the output wired to it
     for j in (1, 2, 3):
-        assert (s.column(s.u, j), s.column(s.of(s.plant, "u"), j)) in wires
+        src = feeds[s.column(s.of(s.plant, "u"), j)]
+        if src != s.column(s.u, j):  # a component between controller and plant (an actuator) fed by u[j]
+            between = src.split(".")[0]
+            assert between not in (s.plant, s.controller, s.trajectory), src
+            assert (s.column(s.u, j), s.column(s.of(between, "u"), j)) in wires, src
         for ref in (s.xd, s.vd, s.ad):
             assert (s.column(ref, j), s.column(s.of(s.controller, ref.split(".")[1]), j)) in wires
 
