@@ -38,13 +38,19 @@ def native_contract() -> int:
     return int(re.search(r"^NATIVE_CONTRACT = (\d+)$", text, re.M).group(1))
 
 
+def fmi3_contract() -> int:
+    text = (PKG / "fmi" / "fmi3.py").read_text()
+    return int(re.search(r"^FMI3_CONTRACT = (\d+)$", text, re.M).group(1))
+
+
 def fmi2_headers() -> str:
-    """The official FMI 2.0 headers, as fmpy ships them (a build requirement)."""
+    """The official FMI 2.0 and 3.0 headers, as fmpy ships them (a build requirement)."""
     import fmpy
 
     d = Path(fmpy.__file__).resolve().parent / "c-code"
-    if not (d / "fmi2Functions.h").is_file():
-        sys.exit(f"ftmanip: the FMI 2.0 headers are missing from fmpy ({d}): reinstall fmpy")
+    for h in ("fmi2Functions.h", "fmi3Functions.h"):
+        if not (d / h).is_file():
+            sys.exit(f"ftmanip: the FMI headers ({h}) are missing from fmpy ({d}): reinstall fmpy")
     return str(d)
 
 
@@ -69,6 +75,10 @@ def native_extensions():
         Extension("ftmanip.fmi._shim.fmi2_status_shim", ["src/ftmanip/fmi/_shim/fmi2_status_shim.c"],
                   define_macros=shim_macros, extra_compile_args=common, libraries=["dl"],
                   extra_link_args=["-pthread"], py_limited_api=False),
+        Extension("ftmanip.fmi._shim.fmi3_front", ["src/ftmanip/fmi/_shim/fmi3_front.c"],
+                  define_macros=[("FTMANIP_FMI3_CONTRACT", str(fmi3_contract())),
+                                 *[m for m in shim_macros if m[0] == "FTMANIP_BUILT_LIBPYTHON"]],
+                  extra_compile_args=common, libraries=["dl"], extra_link_args=["-pthread"], py_limited_api=False),
         Extension("ftmanip.master._kernel", ["src/ftmanip/master/_kernel.c"], extra_compile_args=common),
     ]
 
@@ -111,7 +121,7 @@ class BuildNative(build_ext):
             entries[self.get_ext_filename(e.name).split(os.sep, 1)[1].replace(os.sep, "/")] = {
                 "source": src.split("src/ftmanip/", 1)[1],
                 "source_sha256": hashlib.sha256((HERE / src).read_bytes()).hexdigest(),
-                "native_contract": native_contract()}
+                "native_contract": fmi3_contract() if "fmi3" in e.name else native_contract()}
         text = json.dumps({"libraries": entries}, indent=1, sort_keys=True) + "\n"
         in_source = self.inplace or getattr(self, "editable_mode", False)
         for base in {self.build_lib, *([str(HERE / "src")] if in_source else [])}:

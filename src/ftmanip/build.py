@@ -40,6 +40,31 @@ def fmu_path(name: str) -> Path:
     return layout.fmu_dir() / f"{name}.fmu"
 
 
+def fmu3_path(name: str) -> Path:
+    """The FMI 3.0 edition of FMU ``name``: ``fmus/3.0/<Name>.fmu`` (same file and model name as the
+    FMI 2.0 edition ``fmus/<Name>.fmu``, in the folder of its FMI version)."""
+    from .fmi.build3 import EDITION_DIR
+
+    return layout.fmu_dir() / EDITION_DIR / f"{name}.fmu"
+
+
+def fmu3_is_current(name: str) -> bool:
+    """The FMI 3.0 edition exists, carries the FMI 2.0 edition's resources and the package's front end."""
+    from .fmi.build3 import PLATFORM, front_library
+
+    path, path2 = fmu3_path(name), fmu_path(name)
+    if not (path.is_file() and path2.is_file()):
+        return False
+    try:
+        with zipfile.ZipFile(path) as z3, zipfile.ZipFile(path2) as z2:
+            same = (z3.read("resources/ftmanip/_fmu_build_id.txt") == z2.read("resources/ftmanip/_fmu_build_id.txt")
+                    and z3.read(f"resources/{name}_ftimpl.py") == z2.read(f"resources/{name}_ftimpl.py"))
+            front = z3.read(f"binaries/{PLATFORM}/{name}.so")
+    except (KeyError, zipfile.BadZipFile, OSError):
+        return False
+    return same and front == front_library().read_bytes()
+
+
 def fmu_is_current(name: str) -> bool:
     from .fmi.build import compute_build_id, default_package_dir, shim_library
 
@@ -60,16 +85,22 @@ def fmu_is_current(name: str) -> bool:
 
 
 def build_fmus(force: bool = False):
-    """Yield (path, built) for every FMU."""
+    """Yield (path, built) for every FMU: each FMI 2.0 edition, then (on Linux) its FMI 3.0 edition."""
     from .fmi.build import build_fmu, require_pythonfmu
+    from .fmi.build3 import build_fmu3
+    from . import native
 
     _require_checkout()
     require_pythonfmu()  # checked even when nothing is stale
     for name in FMU_NAMES:
-        if force or not fmu_is_current(name):
-            yield build_fmu(layout.fmu_dir() / name / f"{name}.py", layout.fmu_dir()), True
-        else:
-            yield fmu_path(name), False
+        script = layout.fmu_dir() / name / f"{name}.py"
+        built = force or not fmu_is_current(name)
+        yield (build_fmu(script, layout.fmu_dir()) if built else fmu_path(name)), built
+        if native.supported():
+            if built or not fmu3_is_current(name):
+                yield build_fmu3(fmu_path(name), script, fmu3_path(name).parent), True
+            else:
+                yield fmu3_path(name), False
 
 
 def build_all(force: bool = False):
@@ -85,7 +116,8 @@ def validate_paths(paths) -> list[str]:
     from .fmi.validate import validate_fmu
 
     if not paths:
-        paths = sorted(layout.fmu_dir().glob("*.fmu")) + sorted(layout.ssp_dir().glob("*.ssp"))
+        paths = (sorted(layout.fmu_dir().glob("*.fmu")) + sorted(layout.fmu_dir().glob("3.0/*.fmu"))
+                 + sorted(layout.ssp_dir().glob("*.ssp")))
         if not paths:
             return ["nothing to validate: run ftmanip build first"]
     findings = []

@@ -1,6 +1,7 @@
 """The native libraries that the build backend compiled into the package (``setup.py``).
 
 - ``fmi/_shim/fmi2_status_shim.so``: the FMUs' status shim, copied into every FMU built on Linux;
+- ``fmi/_shim/fmi3_front.so``: the FMI 3.0 API of the FMUs' FMI 3.0 editions (``ftmanip.fmi.fmi3``);
 - ``master/_kernel.so``: the master's inner loop (``ftmanip.master.kernel``).
 
 Nothing is compiled at run time and nothing compiled is loaded from outside the installed package.
@@ -19,6 +20,7 @@ from pathlib import Path
 PACKAGE = Path(__file__).resolve().parent
 MANIFEST = PACKAGE / "native.json"
 SHIM = "fmi/_shim/fmi2_status_shim.so"
+FMI3_FRONT = "fmi/_shim/fmi3_front.so"
 KERNEL = "master/_kernel.so"
 
 

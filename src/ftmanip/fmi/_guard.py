@@ -20,7 +20,8 @@ FTMANIP_BUILD_ENV = "FTMANIP_FMU_BUILDING"     # set by the builder while python
 FTMANIP_RUNTIME = (
     "__init__.py", "adrc.py", "baseline.py", "controller.py", "dynamics.py", "encoder.py", "observers.py",
     "parameters.py", "plant.py", "scenarios.py", "systems.py", "trajectory.py", "validation.py",
-    "fmi/__init__.py", "fmi/_guard.py", "fmi/handover.py", "fmi/interfaces.py", "fmi/model_description.py",
+    "fmi/__init__.py", "fmi/_guard.py", "fmi/fmi3.py", "fmi/handover.py", "fmi/interfaces.py",
+    "fmi/model_description.py",
     "fmi/parameters.py", "fmi/slave.py", "fmi/spans.py", "fmi/spec.py", "fmi/state.py", "fmi/units.py",
     "fmi/variables.py",
 )

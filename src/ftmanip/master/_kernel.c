@@ -8,16 +8,23 @@
  * executes, so both make the same calls with the same arguments in the same order: identical
  * results.
  */
+#include <stdbool.h>
 #include <stddef.h>
 #include <string.h>
 
 typedef int (*get_real_f)(void*, const unsigned*, size_t, double*);
 typedef int (*set_real_f)(void*, const unsigned*, size_t, const double*);
 typedef int (*do_step_f)(void*, double, double, int);
+/* FMI 3.0 (fmi3GetFloat64, fmi3SetFloat64, fmi3DoStep): arrays, so a count of values beside the
+   count of value references, and doStep's results in its arguments */
+typedef int (*get_f64_f)(void*, const unsigned*, size_t, double*, size_t);
+typedef int (*set_f64_f)(void*, const unsigned*, size_t, const double*, size_t);
+typedef int (*do_step3_f)(void*, double, double, bool, bool*, bool*, bool*, double*);
 
 #define FTM_STOPPED (-1)
 
-enum { OP_COPY = 0, OP_SET_REAL = 1, OP_GET_REAL = 2, OP_DO_STEP = 3, OP_RECORD = 4, OP_RECORD_TIME = 5 };
+enum { OP_COPY = 0, OP_SET_REAL = 1, OP_GET_REAL = 2, OP_DO_STEP = 3, OP_RECORD = 4, OP_RECORD_TIME = 5,
+       OP_SET_F64 = 6, OP_GET_F64 = 7, OP_DO_STEP3 = 8 };
 
 typedef struct {
     int kind;
@@ -27,7 +34,7 @@ typedef struct {
     size_t n;             /* values (set/get) or bytes (copy, record) */
     double* values;       /* set/get: the value array; copy: destination */
     const double* src;    /* copy, record: source */
-    size_t offset;        /* record: byte offset in the row */
+    size_t offset;        /* record: byte offset in the row; FMI 3.0 set/get: the number of value references */
 } Op;
 
 static int run_ops(const Op* ops, size_t n_ops, double t, double h, double* row, int* recorded, size_t* failed)
@@ -40,6 +47,15 @@ static int run_ops(const Op* ops, size_t n_ops, double t, double h, double* row,
         case OP_SET_REAL: st = ((set_real_f)o->fn)(o->component, o->vr, o->n, o->values); break;
         case OP_GET_REAL: st = ((get_real_f)o->fn)(o->component, o->vr, o->n, o->values); break;
         case OP_DO_STEP: st = ((do_step_f)o->fn)(o->component, t, h, 1); break;
+        case OP_SET_F64: st = ((set_f64_f)o->fn)(o->component, o->vr, o->offset, o->values, o->n); break;
+        case OP_GET_F64: st = ((get_f64_f)o->fn)(o->component, o->vr, o->offset, o->values, o->n); break;
+        case OP_DO_STEP3: {
+            bool event = false, terminate = false, early = false;
+            double last = t;
+            st = ((do_step3_f)o->fn)(o->component, t, h, true, &event, &terminate, &early, &last);
+            if (st <= 1 && terminate) st = 3; /* the FMU asked to end the simulation: as the Python loop */
+            break;
+        }
         case OP_RECORD: if (row) memcpy((char*)row + o->offset, o->src, o->n); break;
         case OP_RECORD_TIME: if (row) { row[0] = t; *recorded = 1; } break;
         default: st = 4;

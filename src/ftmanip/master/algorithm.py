@@ -1,5 +1,6 @@
 """The stepping algorithm: fixed communication step, Gauss-Seidel (from the FMUs' declared direct
-feedthrough) or Jacobi, over FMI 2.0 co-simulation slaves loaded with fmpy.
+feedthrough) or Jacobi, over FMI 2.0 and FMI 3.0 co-simulation slaves loaded with fmpy (mixed in
+one system: :func:`slave_for` picks :class:`Slave` or :class:`Slave3` by the model description).
 
 Per communication point t_k (Gauss-Seidel): in dependency order, every component gets the inputs
 whose sources are already at t_k and its outputs are read (the controller's u(t_k) is computed from
@@ -66,7 +67,9 @@ _LOGGER = None
 
 
 class Slave:
-    """One instantiated FMU with pre-built arrays for its outputs and connected inputs."""
+    """One instantiated FMI 2.0 FMU with pre-built arrays for its outputs and connected inputs."""
+
+    GET, SET, STEP = "fmi2GetReal", "fmi2SetReal", "fmi2DoStep"
 
     def __init__(self, comp: Component, logging_on: bool = True, connected=()):
         global _LOGGER
@@ -160,20 +163,22 @@ class Slave:
         if n.value:
             st = self._getReal(self._cp, self.out_vr, n, self.out)
             if st > 1:
-                self.check(st, "fmi2GetReal", t)
+                self.check(st, self.GET, t)
+
+    fmi3 = False
 
     def inputs(self, names):
-        """(vr array, value array) for setting ``names`` with one call."""
+        """(vr array, value array, index of each name's value) for setting ``names`` with one call."""
         vr = (ctypes.c_uint * len(names))(*[self.comp.variables[n].vr for n in names])
-        return vr, (ctypes.c_double * len(names))()
+        return vr, (ctypes.c_double * len(names))(), list(range(len(names)))
 
     def write(self, vr, values, t):
-        self.check(self._setReal(self._cp, vr, ctypes.c_size_t(len(vr)), values), "fmi2SetReal", t)
+        self.check(self._setReal(self._cp, vr, ctypes.c_size_t(len(vr)), values), self.SET, t)
 
     def do_step(self, t, h):
         st = self._doStepRaw(self._cp, _double(t), _double(h), 1)
         if st > 1:
-            self.check(st, "fmi2DoStep", t)
+            self.check(st, self.STEP, t)
 
     def free(self):
         if self.dead:
@@ -191,21 +196,172 @@ class Slave:
         _LOGS.pop(self._key, None)
 
 
+class Slave3(Slave):
+    """One instantiated FMI 3.0 FMU, the same interface as :class:`Slave` over scalars: an array
+    variable is read and set whole (FMI 3.0 has no access to one element), its elements are
+    columns and connection ends of their own (``x[1]``, ...)."""
+
+    GET, SET, STEP = "fmi3GetFloat64", "fmi3SetFloat64", "fmi3DoStep"
+    fmi3 = True
+
+    def __init__(self, comp: Component, logging_on: bool = True, connected=()):
+        from fmpy.fmi3 import FMU3Slave
+
+        self.name = comp.name
+        self.comp = comp
+        self.log: list[str] = []
+        md = comp.model_description
+        self.fmu = FMU3Slave(guid=md.guid, unzipDirectory=str(comp.unzip_dir),
+                             modelIdentifier=md.coSimulation.modelIdentifier, instanceName=comp.name)
+        log = self.log
+
+        def log_message(env, status, category, message):
+            label = _STATUS[status] if 0 <= status < len(_STATUS) else str(status)
+            log.append(f"[{label}] {message.decode('utf-8', 'replace') if message else ''}")
+
+        try:
+            self.fmu.instantiate(loggingOn=logging_on, logMessage=log_message)
+        except Exception:
+            raise FMUError(self.name, "fmi3InstantiateCoSimulation", 4, None, self.log) from None
+        self._c = self.fmu.component
+        lib = ctypes.PyDLL(self._library_path(comp))
+        self._getReal, self._setReal, self._doStepRaw = lib.fmi3GetFloat64, lib.fmi3SetFloat64, lib.fmi3DoStep
+        self._getReal.restype = self._setReal.restype = self._doStepRaw.restype = ctypes.c_int
+        self._cp = ctypes.c_void_p(self._c)
+        self._flags = [ctypes.c_bool() for _ in range(3)]
+        self._last = ctypes.c_double()
+        variables = comp.variables
+        # outputs: the Float64 outputs (scalars and arrays), the arrays with a connected element first
+        arrays = [v for v in variables.values() if v.causality == "output" and v.fmi_type == "Float64"
+                  and v.index is None]
+        elements = {a.vr: [e.name for e in variables.values() if e.vr == a.vr and (e.index is not None or
+                                                                                    not a.is_array)]
+                    for a in arrays}
+        conn = [a for a in arrays if any(n in connected for n in elements[a.vr])]
+        rest = [a for a in arrays if a not in conn]
+        self.outputs = [n for a in conn + rest for n in elements[a.vr]]
+        self.n_connected = sum(len(elements[a.vr]) for a in conn)
+        self.out_vr = (ctypes.c_uint * len(arrays))(*[a.vr for a in conn + rest])
+        self.out = (ctypes.c_double * len(self.outputs))()
+        self._n_all, self._n_conn = ctypes.c_size_t(len(self.outputs)), ctypes.c_size_t(self.n_connected)
+        self._nvr_all, self._nvr_conn = ctypes.c_size_t(len(arrays)), ctypes.c_size_t(len(conn))
+        self.out_index = {n: i for i, n in enumerate(self.outputs)}
+        self.dead = False
+
+    @staticmethod
+    def _library_path(comp) -> str:
+        from fmpy import platform_tuple, sharedLibraryExtension
+
+        md = comp.model_description
+        return str(comp.unzip_dir / "binaries" / platform_tuple / (md.coSimulation.modelIdentifier +
+                                                                   sharedLibraryExtension))
+
+    def _whole(self, names):
+        """The arrays (or scalars) holding ``names``: (vrs, their values with the start values
+        where no name sets them, index of each name's value)."""
+        variables = self.comp.variables
+        vrs = sorted({variables[n].vr for n in names})
+        by_vr = {}
+        for v in variables.values():
+            if v.vr in by_vr or v.vr not in vrs:
+                continue
+            by_vr[v.vr] = v if not v.is_array else None
+        values, base = [], {}
+        for vr in vrs:
+            base[vr] = len(values)
+            elems = ([by_vr[vr]] if by_vr[vr] is not None else
+                     sorted((e for e in variables.values() if e.vr == vr and e.index is not None),
+                            key=lambda e: e.index))
+            values += [e.start for e in elems]
+        where = [base[variables[n].vr] + (variables[n].index or 0) for n in names]
+        return vrs, values, where
+
+    def inputs(self, names):
+        vrs, starts, where = self._whole(names)
+        values = (ctypes.c_double * len(starts))(*[float(x) if x is not None else 0.0 for x in starts])
+        return (ctypes.c_uint * len(vrs))(*vrs), values, where
+
+    def initialize(self, start_time: float, stop_time: float | None):
+        self._set_parameters()
+        self.call("fmi3EnterInitializationMode", False, 0.0, start_time, stop_time is not None,
+                  0.0 if stop_time is None else stop_time)
+        self.call("fmi3ExitInitializationMode")
+
+    def _set_parameters(self):
+        variables = self.comp.variables
+        by_type = {}
+        for name in self.comp.parameters:
+            by_type.setdefault(variables[name].fmi_type, []).append(name)
+        for fmi_type, names in by_type.items():
+            ctype = {"Float64": ctypes.c_double, "Int32": ctypes.c_int32, "Boolean": ctypes.c_bool}.get(fmi_type)
+            if ctype is None:
+                raise FMUError(self.name, f"fmi3Set{fmi_type}", 3, None,
+                               [f"parameters of type {fmi_type} are not supported by this master"])
+            vrs, values, where = self._whole(names)
+            for n, i in zip(names, where):
+                values[i] = self.comp.parameters[n][1]
+            conv = float if fmi_type == "Float64" else int if fmi_type == "Int32" else _boolean
+            vals = (ctype * len(values))(*[conv(x) for x in values])
+            self.call(f"fmi3Set{fmi_type}", (ctypes.c_uint * len(vrs))(*vrs), len(vrs), vals, len(values))
+
+    def read(self, t, full=True):
+        n = self._n_all if full else self._n_conn
+        if n.value:
+            st = self._getReal(self._cp, self.out_vr, self._nvr_all if full else self._nvr_conn, self.out, n)
+            if st > 1:
+                self.check(st, self.GET, t)
+
+    def write(self, vr, values, t):
+        self.check(self._setReal(self._cp, vr, ctypes.c_size_t(len(vr)), values, ctypes.c_size_t(len(values))),
+                   self.SET, t)
+
+    def do_step(self, t, h):
+        f = self._flags
+        st = self._doStepRaw(self._cp, _double(t), _double(h), True, byref(f[0]), byref(f[1]), byref(f[2]),
+                             byref(self._last))
+        if st <= 1 and f[1].value:  # terminateSimulation: this master cannot go on
+            self.log.append("[error] the FMU asked to terminate the simulation (fmi3DoStep terminateSimulation)")
+            st = 3
+        if st > 1:
+            self.check(st, self.STEP, t)
+
+    def free(self):
+        if not self.dead:
+            for call in ("fmi3Terminate", "fmi3FreeInstance"):
+                try:
+                    getattr(self.fmu.dll, call)(self._c)
+                except Exception:  # noqa: BLE001 - already in error; still free
+                    pass
+        _LOGS.pop(getattr(self, "_key", None), None)
+
+
+def _boolean(x):
+    return x in (True, 1, "true", "1")
+
+
+def slave_for(comp: Component, logging_on: bool = True, connected=()) -> Slave:
+    """The slave of ``comp``'s FMI version."""
+    cls = Slave3 if comp.fmi_version.startswith("3.") else Slave
+    return cls(comp, logging_on=logging_on, connected=connected)
+
+
 class _InputGroup:
     """Inputs of one component set together: copied from the source output arrays in contiguous
     runs (one memmove each), then set with one call, in value-reference order (an FMU can take
     consecutive value references as one block)."""
 
-    __slots__ = ("slave", "vr", "values", "runs", "n")  # n: ctypes.c_size_t
+    __slots__ = ("slave", "vr", "values", "runs", "n", "nvr")  # n (values), nvr (FMI 3.0 refs): c_size_t
 
     def __init__(self, slave: Slave, conns, slaves):
         self.slave = slave
-        conns = sorted(conns, key=lambda c: slave.comp.variables[c.dst_var].vr)
-        self.vr, self.values = slave.inputs([c.dst_var for c in conns])
-        self.n = ctypes.c_size_t(len(conns))
+        variables = slave.comp.variables
+        conns = sorted(conns, key=lambda c: (variables[c.dst_var].vr, variables[c.dst_var].index or 0))
+        self.vr, self.values, where = slave.inputs([c.dst_var for c in conns])
+        self.n = ctypes.c_size_t(len(self.values))
+        self.nvr = ctypes.c_size_t(len(self.vr))
         size = ctypes.sizeof(ctypes.c_double)
         runs = []  # [dst index, src array, src index, length]
-        for i, c in enumerate(conns):
+        for i, c in zip(where, conns):
             src = slaves[c.src].out
             j = slaves[c.src].out_index[c.src_var]
             last = runs[-1] if runs else None
@@ -220,9 +376,12 @@ class _InputGroup:
         for dst, src, nbytes in self.runs:
             _memmove(dst, src, nbytes)
         slave = self.slave
-        st = slave._setReal(slave._cp, self.vr, self.n, self.values)
+        if slave.fmi3:
+            st = slave._setReal(slave._cp, self.vr, self.nvr, self.values, self.n)
+        else:
+            st = slave._setReal(slave._cp, self.vr, self.n, self.values)
         if st > 1:
-            slave.check(st, "fmi2SetReal", t)
+            slave.check(st, slave.SET, t)
 
 
 def dependency_order(system: System) -> list[str]:
@@ -300,18 +459,19 @@ class FixedStepAlgorithm:
                 ops.append(Op(kernel.OP_COPY, None, None, None, nbytes, dst, src, 0))
                 calls.append((g.slave, "copy"))
             sl = g.slave
-            ops.append(Op(kernel.OP_SET_REAL, fn(sl._setReal), sl._c, ctypes.addressof(g.vr), g.n.value,
-                          ctypes.addressof(g.values), None, 0))
-            calls.append((sl, "fmi2SetReal"))
+            ops.append(Op(kernel.OP_SET_F64 if sl.fmi3 else kernel.OP_SET_REAL, fn(sl._setReal), sl._c,
+                          ctypes.addressof(g.vr), g.n.value, ctypes.addressof(g.values), None, g.nvr.value))
+            calls.append((sl, sl.SET))
 
         for sl, g in zip(self._ordered, self.early):
             if g is not None:
                 group_ops(g)
             n = (sl._n_all if full else sl._n_conn).value
             if n:
-                ops.append(Op(kernel.OP_GET_REAL, fn(sl._getReal), sl._c, ctypes.addressof(sl.out_vr), n,
-                              ctypes.addressof(sl.out), None, 0))
-                calls.append((sl, "fmi2GetReal"))
+                nvr = (sl._nvr_all if full else sl._nvr_conn).value if sl.fmi3 else 0
+                ops.append(Op(kernel.OP_GET_F64 if sl.fmi3 else kernel.OP_GET_REAL, fn(sl._getReal), sl._c,
+                              ctypes.addressof(sl.out_vr), n, ctypes.addressof(sl.out), None, nvr))
+                calls.append((sl, sl.GET))
         for g in self._late:
             group_ops(g)
         if full:
@@ -321,8 +481,9 @@ class FixedStepAlgorithm:
             ops.append(Op(kernel.OP_RECORD_TIME, None, None, None, 0, None, None, 0))
             calls.append((None, "record"))
         for sl in self._ordered:
-            ops.append(Op(kernel.OP_DO_STEP, fn(sl._doStepRaw), sl._c, None, 0, None, None, 0))
-            calls.append((sl, "fmi2DoStep"))
+            ops.append(Op(kernel.OP_DO_STEP3 if sl.fmi3 else kernel.OP_DO_STEP, fn(sl._doStepRaw), sl._c, None, 0,
+                          None, None, 0))
+            calls.append((sl, sl.STEP))
         return (Op * len(ops))(*ops), calls
 
     def run(self, k_begin: int, k_end: int, t0: float, h: float, every: int, observer, stop=None) -> int:

@@ -12,7 +12,7 @@ from .. import native
 
 ENV_SWITCH = "FTMANIP_MASTER_KERNEL"
 
-OP_COPY, OP_SET_REAL, OP_GET_REAL, OP_DO_STEP, OP_RECORD, OP_RECORD_TIME = range(6)
+OP_COPY, OP_SET_REAL, OP_GET_REAL, OP_DO_STEP, OP_RECORD, OP_RECORD_TIME, OP_SET_F64, OP_GET_F64, OP_DO_STEP3 = range(9)
 STOPPED = -1  # ftm_run's status when the stop flag was set
 CHECK_EVERY = 64  # points between the C loop's calls of PyErr_CheckSignals
 CHECK_SIGNALS = ctypes.cast(ctypes.pythonapi.PyErr_CheckSignals, ctypes.c_void_p).value

@@ -143,7 +143,7 @@ def replace_component(system, name: str, fmu, index: int) -> list[str]:
         raise SystemError_(f"{where}: {len(problems)} connection(s) the new FMU cannot take: " + "; ".join(problems))
     fed = {c.dst_var for c in system.connections if c.dst == name}
     for v in variables.values():
-        if v.causality == "input" and v.name not in fed:
+        if v.causality == "input" and not v.is_array and v.name not in fed:
             warnings.append(f"{where}: input {v.name} is not connected; it keeps its start value {v.start}")
     kept = {k: p for k, p in comp.parameters.items()
             if k in variables and variables[k].causality == "parameter" and variables[k].type == p[0]}

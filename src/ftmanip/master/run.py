@@ -8,7 +8,7 @@ from pathlib import Path
 from ..interrupt import Deferred, name as signal_name
 from ..reference import Progress
 from ..validation import check_recording, positive, sampling
-from .algorithm import GAUSS_SEIDEL, FixedStepAlgorithm, FMUError, Slave, dependency_order
+from .algorithm import GAUSS_SEIDEL, FixedStepAlgorithm, FMUError, dependency_order, slave_for
 from .recorder import OutputRecorder
 from .system import load_ssp
 
@@ -110,7 +110,7 @@ def run_system(system, stop_time=None, step=None, output_interval=None, algorith
         for name, comp in system.components.items():
             check_signal()
             connected = {c.src_var for c in system.connections if c.src == name}
-            slaves[name] = Slave(comp, logging_on=logging_on, connected=connected)
+            slaves[name] = slave_for(comp, logging_on=logging_on, connected=connected)
         for s in slaves.values():
             check_signal()
             s.initialize(t0, stop)

@@ -39,6 +39,15 @@ class Variable:
     start: object = None
     min: float | None = None
     max: float | None = None
+    # FMI 3.0 arrays: the array itself has ``size`` elements (and index None); each element is a
+    # Variable of its own, ``name[i]``, with the array's vr and its 0-based ``index`` in it
+    size: int = 1
+    index: int | None = None
+    fmi_type: str | None = None   # the FMI 3.0 type (Float64, Int32, ...); None for FMI 2.0
+
+    @property
+    def is_array(self) -> bool:
+        return self.index is None and self.size != 1
 
 
 @dataclass
@@ -55,7 +64,12 @@ class Component:
 
     @property
     def outputs(self):
-        return [v for v in self.variables.values() if v.causality == "output"]
+        """The scalar outputs (an FMI 3.0 array output counts as its elements)."""
+        return [v for v in self.variables.values() if v.causality == "output" and not v.is_array]
+
+    @property
+    def fmi_version(self) -> str:
+        return self.model_description.fmiVersion
 
 
 @dataclass(frozen=True)
@@ -200,23 +214,104 @@ def references(root):
         yield kind, label, el.get("source")
 
 
+# FMI 3.0 types as the SSP (and FMI 2.0) types the master binds and connects
+FMI3_TYPES = {"Float64": "Real", "Int32": "Integer", "Boolean": "Boolean"}
+
+
+def array_size(v) -> int:
+    """The number of elements of an FMI 3.0 variable (1 for a scalar): each dimension's start, or
+    the start of the structural parameter it refers to."""
+    n = 1
+    for d in v.dimensions:
+        start = d.start if d.start is not None else (d.variable.start if d.variable is not None else None)
+        try:
+            n *= int(start)
+        except (TypeError, ValueError):
+            raise ValueError(f"variable {quoted(v.name)}: a dimension has no size") from None
+    return n
+
+
+def _element_starts(v, n):
+    if v.start is None:
+        return [None] * n
+    parts = str(v.start).split()
+    return parts if len(parts) == n else [None] * n
+
+
 def variables_of(md) -> dict:
-    """name -> Variable of a model description."""
+    """name -> Variable of a model description.  FMI 3.0: the types as FMI 2.0 names them where they
+    have an equal (Float64 Real, Int32 Integer), and every element of an array as ``name[i]``
+    (``name[i,j]`` with several dimensions, row-major, 1-based) beside the array itself."""
     def num(x):
         return None if x is None else float(x)
 
-    return {v.name: Variable(v.name, v.valueReference, v.type, v.causality, v.variability, v.start,
-                             num(getattr(v, "min", None)), num(getattr(v, "max", None)))
-            for v in md.modelVariables}
+    if not md.fmiVersion.startswith("3."):
+        return {v.name: Variable(v.name, v.valueReference, v.type, v.causality, v.variability, v.start,
+                                 num(getattr(v, "min", None)), num(getattr(v, "max", None)))
+                for v in md.modelVariables}
+    out = {}
+    for v in md.modelVariables:
+        typ = FMI3_TYPES.get(v.type, v.type)
+        lo, hi = num(v.min) if typ == "Real" else None, num(v.max) if typ == "Real" else None
+        if not v.dimensions:
+            out[v.name] = Variable(v.name, v.valueReference, typ, v.causality, v.variability, v.start, lo, hi,
+                                   fmi_type=v.type)
+            continue
+        n = array_size(v)
+        out[v.name] = Variable(v.name, v.valueReference, typ, v.causality, v.variability, v.start, lo, hi,
+                               size=n, fmi_type=v.type)
+        shape = [int(d.start if d.start is not None else d.variable.start) for d in v.dimensions]
+        for k, start in enumerate(_element_starts(v, n)):
+            idx, rest = [], k
+            for size in reversed(shape):
+                idx.append(rest % size + 1)
+                rest //= size
+            label = f"{v.name}[{','.join(map(str, reversed(idx)))}]"
+            out[label] = Variable(label, v.valueReference, typ, v.causality, v.variability, start, lo, hi,
+                                  size=n, index=k, fmi_type=v.type)
+    return out
 
 
 def feedthrough_of(md) -> dict:
-    """output name -> names of the inputs it depends on directly (ModelStructure/Outputs)."""
+    """output name -> names of the inputs it depends on directly (ModelStructure/Outputs).  FMI 3.0
+    arrays: each element of an output depends on every element of the arrays it names."""
+    variables = variables_of(md) if md.fmiVersion.startswith("3.") else None
     out = {}
     for unknown in md.outputs:
         deps = unknown.dependencies
-        out[unknown.variable.name] = {d.name for d in deps if d.causality == "input"} if deps is not None else None
+        names = {d.name for d in deps if d.causality == "input"} if deps is not None else None
+        if variables is None:
+            out[unknown.variable.name] = names
+            continue
+        if names is not None:
+            names = {e.name for n in names for e in _elements(variables, n)}
+        for e in _elements(variables, unknown.variable.name):
+            out[e.name] = names
     return out
+
+
+def _elements(variables, name):
+    """The scalar Variables of ``name``: itself, or an array's elements."""
+    v = variables[name]
+    if not v.is_array:
+        return [v]
+    return [e for e in variables.values() if e.vr == v.vr and e.index is not None]
+
+
+def expand_connection(conn, components) -> list:
+    """A connection between two FMI 3.0 arrays as the connections of their elements (the master
+    moves scalars; an element of an array may also be connected alone, as ``x[2]``)."""
+    a = components[conn.src].variables[conn.src_var]
+    b = components[conn.dst].variables[conn.dst_var]
+    if not (a.is_array or b.is_array):
+        return [conn]
+    if a.size != b.size or not (a.is_array and b.is_array):
+        what = lambda c, v: f"{c}.{v.name} ({f'an array of {v.size}' if v.is_array else 'a scalar'})"  # noqa: E731
+        raise SystemError_(f"connection {conn}: connects {what(conn.src, a)} to {what(conn.dst, b)}: connect "
+                           "arrays of the same size, or their elements (name[i]) one by one")
+    src = _elements(components[conn.src].variables, conn.src_var)
+    dst = _elements(components[conn.dst].variables, conn.dst_var)
+    return [Connection(conn.src, s.name, conn.dst, d.name) for s, d in zip(src, dst)]
 
 
 class _Budget:
@@ -350,7 +445,7 @@ def load_ssp(path, max_bytes: int = MAX_EXTRACT_BYTES, tmpdir=None) -> System:
             if conn.src == conn.dst:
                 raise SystemError_(f"connection {conn}: connects {quoted(conn.src)} to itself; a fixed-step master can "
                                    "only run it with a hidden one-step delay (model the loop inside the FMU)")
-            connections.append(conn)
+            connections += expand_connection(conn, components)
         seen = {}
         for conn in connections:
             key = (conn.dst, conn.dst_var)
