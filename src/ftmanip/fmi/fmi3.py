@@ -17,9 +17,10 @@ fails fmi3Instantiate... with one line logged):
 
 1. ``instantiate(module, instance_name, resources)`` -> (Instance, None), or (None, why).
 2. The Instance has ``values`` (the slave's value list, never rebound), ``direct`` (the slave's
-   ``_ft_direct`` bytes: 2 n, read then write masks per row), ``sizes`` (bytes of n + 1: the
-   number of elements of the Float64 variable starting at each row, 0 elsewhere; the last for
-   ``time``), ``has_ft``, ``slave`` (``_dirty`` is set on it after a direct store when has_ft),
+   ``direct_masks`` bytes: 2 n, read then write masks per row, as in the FMI 2.0 shim's contract,
+   ftmanip.fmi.handover), ``sizes`` (bytes of n + 1: the number of elements of the Float64
+   variable starting at each row, 0 elsewhere; the last for ``time``), ``has_computed_outputs``,
+   ``slave`` (its ``outputs_stale`` is set to True after a direct store when has_computed_outputs),
    ``queue`` (the slave's log queue, messages with ``status``, ``category``, ``msg``), ``step``
    (the slave's bound ``do_step``) and the methods below; none raises.
 3. ``drain()`` -> list of (status, category, message) with the FMI 2.0 function names turned into
@@ -27,8 +28,7 @@ fails fmi3Instantiate... with one line logged):
 """
 from __future__ import annotations
 
-import sys
-from typing import Any, Dict, List, Optional, Tuple
+from typing import Dict, List, Optional, Tuple
 
 from . import state as fmu_state
 
@@ -135,8 +135,8 @@ class Instance:
         spec = slave.spec()
         self._spec = spec
         self.values = slave.values
-        self.direct = slave._ft_direct
-        self.has_ft = bool(spec.refreshed)
+        self.direct = slave.direct_masks
+        self.has_computed_outputs = slave.has_computed_outputs
         self.queue = slave.log_queue
         self.step = slave.do_step
         self.arrays = arrays(spec)
@@ -262,10 +262,3 @@ class Instance:
             self._error(f"fmi3DeserializeFMUState failed: {type(exc).__name__}: {exc}")
             return None
 
-
-def describe_exception() -> str:
-    exc = sys.exc_info()[1]
-    return f"{type(exc).__name__}: {exc}" if exc else "unknown error"
-
-
-Any  # noqa: B018 - typing names used in annotations only

@@ -5,8 +5,9 @@
  * the same checks, statuses, messages and numbers), so this library implements the FMI 3.0 C API
  * itself and calls that slave through ftmanip.fmi.fmi3.Instance, which expands the array value
  * references into the slave's rows.  No pythonfmu3 and no numpy: nothing but the CPython C API,
- * resolved at run time from the process (a Python host's interpreter, or one started here for a
- * host without Python, as the FMI 2.0 status shim does).
+ * resolved at run time from the process (a Python host's interpreter, or one started for a host
+ * without Python).  That part is the status shim's own FMI-version neutral code (../shim.h:
+ * python_runtime.c, cpython.c, logger.c, loader.c), linked into this library.
  *
  * Statuses are chosen as in the FMI 2.0 shim: a call returns the worst status of the messages the
  * slave logged during it (capped at fmi3Error), or worse if the call itself failed.  Messages of
@@ -36,281 +37,10 @@
 #error "FTMANIP_FMI3_CONTRACT (ftmanip.fmi.fmi3.FMI3_CONTRACT) must be given by the build"
 #endif
 
-typedef void PyObject; /* opaque: public functions of the C API only */
+#include "../shim.h" /* the shim's FMI-version neutral pieces: Python start-up, CPython functions, logger */
 
-static void stop_python(void);
-/* A Python runtime for hosts that have none (fmusim3, Simulink, ...), exactly as the FMI 2.0 status
-   shim starts one (fmi2_status_shim.c: same rules, same messages; this copy goes when the shim's
-   version-neutral pieces are shared): this library links no libpython, since in a Python host
-   (fmpy, ecospy) it uses the host's interpreter.  So if the process has no Python, load one:
-   $FTMANIP_LIBPYTHON if set, else the libpython the FMU was built with, else the first
-   libpython3.N.so.1.0 the dynamic loader finds, N = 13 down to 8.  A process that has a Python
-   keeps it: no second libpython is ever loaded into it. */
-#ifndef FTMANIP_BUILT_LIBPYTHON
-#define FTMANIP_BUILT_LIBPYTHON ""
-#endif
-#define FTMANIP_MIN_PYTHON_MINOR 8
-static char python_error[1024];
-
-/* The interpreter started here: Py_InitializeFromConfig returns an unusable installation as a
-   status (an FMI error) instead of aborting; it lives in a thread of its own, so that Py_FinalizeEx
-   at exit runs in the thread that initialised it whatever thread the host exits from. */
-typedef struct { int type; const char* func; const char* err_msg; int exitcode; } PyStatus_; /* 3.8 .. 3.13 */
-static struct {
-    pthread_t thread;
-    pthread_mutex_t mutex;
-    pthread_cond_t cond;
-    int state;          /* 0 starting, 1 running, 2 finalize requested, -1 failed */
-    char error[512];
-} owner = {.mutex = PTHREAD_MUTEX_INITIALIZER, .cond = PTHREAD_COND_INITIALIZER};
-
-static void owner_set(int state)
-{
-    pthread_mutex_lock(&owner.mutex);
-    owner.state = state;
-    pthread_cond_broadcast(&owner.cond);
-    pthread_mutex_unlock(&owner.mutex);
-}
-
-static void* owner_main(void* libpython)
-{
-    void (*init_config)(void*) = (void (*)(void*))dlsym(libpython, "PyConfig_InitPythonConfig");
-    void (*clear_config)(void*) = (void (*)(void*))dlsym(libpython, "PyConfig_Clear");
-    PyStatus_ (*init)(const void*) = (PyStatus_ (*)(const void*))dlsym(libpython, "Py_InitializeFromConfig");
-    int (*failed)(PyStatus_) = (int (*)(PyStatus_))dlsym(libpython, "PyStatus_Exception");
-    void* (*save)(void) = (void* (*)(void))dlsym(libpython, "PyEval_SaveThread");
-    void (*restore)(void*) = (void (*)(void*))dlsym(libpython, "PyEval_RestoreThread");
-    int (*finalize)(void) = (int (*)(void))dlsym(libpython, "Py_FinalizeEx");
-    if (!init_config || !clear_config || !init || !failed || !save || !restore || !finalize) {
-        snprintf(owner.error, sizeof owner.error, "its initialisation API (PyConfig) is missing");
-        owner_set(-1);
-        return NULL;
-    }
-    void* config = calloc(1, 16384); /* PyConfig is opaque here; it is under 1 KiB in 3.8 .. 3.13 */
-    if (!config) {
-        snprintf(owner.error, sizeof owner.error, "out of memory");
-        owner_set(-1);
-        return NULL;
-    }
-    init_config(config); /* what Py_Initialize uses: the environment (PYTHONHOME, PYTHONPATH, ...) */
-    PyStatus_ st = init(config);
-    clear_config(config);
-    free(config);
-    if (failed(st)) {
-        snprintf(owner.error, sizeof owner.error, "%s%s%s", st.func ? st.func : "", st.func ? ": " : "",
-                 st.err_msg ? st.err_msg : (st.type == 2 ? "it exited" : "unknown error"));
-        owner_set(-1);
-        return NULL;
-    }
-    void* tstate = save(); /* the GIL for whoever calls */
-    owner_set(1);
-    pthread_mutex_lock(&owner.mutex);
-    while (owner.state != 2) pthread_cond_wait(&owner.cond, &owner.mutex);
-    pthread_mutex_unlock(&owner.mutex);
-    restore(tstate);
-    finalize();
-    return NULL;
-}
-
-static void stop_python(void);
-
-/* 1 if this shim started the interpreter and it runs. */
-static int start_python(void* libpython, const char* which)
-{
-    if (pthread_create(&owner.thread, NULL, owner_main, libpython) != 0) {
-        snprintf(python_error, sizeof python_error, "cannot start a thread for Python");
-        return 0;
-    }
-    pthread_mutex_lock(&owner.mutex);
-    while (owner.state == 0) pthread_cond_wait(&owner.cond, &owner.mutex);
-    int ok = owner.state == 1;
-    pthread_mutex_unlock(&owner.mutex);
-    if (ok) {
-        /* the thread runs this library's code until exit: stay mapped, and end Python at exit */
-        Dl_info self;
-        if (dladdr((void*)&start_python, &self) && self.dli_fname)
-            dlopen(self.dli_fname, RTLD_NOW | RTLD_NOLOAD | RTLD_NODELETE);
-        atexit(stop_python);
-        return 1;
-    }
-    pthread_join(owner.thread, NULL);
-    const char* home = getenv("PYTHONHOME");
-    if (home)
-        snprintf(python_error, sizeof python_error,
-                 "Python (%s) cannot start with PYTHONHOME=%s (%s): unset PYTHONHOME, or set it to the prefix "
-                 "of a Python installation (the folder holding lib/python3.N)", which, home, owner.error);
-    else
-        snprintf(python_error, sizeof python_error,
-                 "Python (%s) cannot start (%s): its installation is incomplete; repair it, or set "
-                 "FTMANIP_LIBPYTHON to another libpython", which, owner.error);
-    return 0;
-}
-
-/* At exit: the interpreter started here ends in its thread. */
-static void stop_python(void)
-{
-    pthread_mutex_lock(&owner.mutex);
-    int running = owner.state == 1;
-    pthread_mutex_unlock(&owner.mutex);
-    if (!running) return;
-    owner_set(2);
-    pthread_join(owner.thread, NULL);
-}
-
-static int ensure_python(void)
-{
-    static int result = 0; /* 0 not yet, 1 usable, -1 not (python_error says why); decided once */
-    if (result) return result > 0;
-    int (*initialized)(void) = (int (*)(void))dlsym(RTLD_DEFAULT, "Py_IsInitialized");
-    if (initialized && initialized()) return (result = 1); /* a Python host, or one that started it */
-    const char* env = getenv("FTMANIP_LIBPYTHON");
-    const char* which = NULL;
-    void* h = NULL;
-    char name[64];
-    if (initialized) {
-        h = RTLD_DEFAULT; /* a libpython is loaded, not started: start it */
-        which = "the libpython in the process";
-    } else if (env && *env) {
-        which = env;
-        h = dlopen(env, RTLD_NOW | RTLD_GLOBAL);
-        if (!h) {
-            snprintf(python_error, sizeof python_error, "FTMANIP_LIBPYTHON=%s cannot be loaded: %s", env, dlerror());
-            return (result = -1), 0;
-        }
-    } else {
-        if (FTMANIP_BUILT_LIBPYTHON[0]) h = dlopen(which = FTMANIP_BUILT_LIBPYTHON, RTLD_NOW | RTLD_GLOBAL);
-        for (int minor = 13; !h && minor >= FTMANIP_MIN_PYTHON_MINOR; minor--) {
-            snprintf(name, sizeof name, "libpython3.%d.so.1.0", minor);
-            h = dlopen(which = name, RTLD_NOW | RTLD_GLOBAL);
-        }
-        if (!h) {
-            snprintf(python_error, sizeof python_error,
-                     "no CPython >= 3.%d shared library found (tried %s%slibpython3.13 to 3.%d.so.1.0): install "
-                     "one (e.g. apt install libpython3.11) or set FTMANIP_LIBPYTHON to its path",
-                     FTMANIP_MIN_PYTHON_MINOR, FTMANIP_BUILT_LIBPYTHON, FTMANIP_BUILT_LIBPYTHON[0] ? ", " : "",
-                     FTMANIP_MIN_PYTHON_MINOR);
-            return (result = -1), 0;
-        }
-    }
-    const char* (*version)(void) = (const char* (*)(void))dlsym(h, "Py_GetVersion");
-    int major = 0, minor = 0;
-    if (!version || sscanf(version(), "%d.%d", &major, &minor) != 2 || major != 3
-        || minor < FTMANIP_MIN_PYTHON_MINOR) {
-        snprintf(python_error, sizeof python_error,
-                 "%s is Python %.20s: the FMU needs CPython >= 3.%d (set FTMANIP_LIBPYTHON to another)", which,
-                 version ? version() : "of unknown version", FTMANIP_MIN_PYTHON_MINOR);
-        return (result = -1), 0;
-    }
-    return (result = start_python(h, which) ? 1 : -1) > 0;
-}
-
-
-/* ------------------------------------------------------------------------- the Python C API */
-static struct {
-    int (*GILState_Ensure)(void);
-    void (*GILState_Release)(int);
-    void* (*GILState_GetThisThreadState)(void);
-    void* (*EvalSaveThread)(void);
-    void (*IncRef)(PyObject*);
-    void (*DecRef)(PyObject*);
-    PyObject* (*ImportModule)(const char*);
-    PyObject* (*GetAttrString)(PyObject*, const char*);
-    PyObject* (*CallMethod)(PyObject*, const char*, const char*, ...);
-    PyObject* (*CallFunctionObjArgs)(PyObject*, ...);
-    PyObject* (*TupleNew)(ptrdiff_t);
-    int (*TupleSetItem)(PyObject*, ptrdiff_t, PyObject*);
-    PyObject* (*TupleGetItem)(PyObject*, ptrdiff_t);
-    PyObject* (*LongFromUnsignedLong)(unsigned long);
-    PyObject* (*LongFromLong)(long);
-    long (*LongAsLong)(PyObject*);
-    PyObject* (*FloatFromDouble)(double);
-    double (*FloatAsDouble)(PyObject*);
-    ptrdiff_t (*ListSize)(PyObject*);
-    PyObject* (*ListGetItem)(PyObject*, ptrdiff_t);
-    int (*ListSetItem)(PyObject*, ptrdiff_t, PyObject*);
-    char* (*BytesAsString)(PyObject*);
-    ptrdiff_t (*BytesSize)(PyObject*);
-    PyObject* (*BytesFromStringAndSize)(const char*, ptrdiff_t);
-    int (*ObjectIsTrue)(PyObject*);
-    PyObject* (*ObjectStr)(PyObject*);
-    int (*ObjectSetAttr)(PyObject*, PyObject*, PyObject*);
-    const char* (*UnicodeAsUTF8)(PyObject*);
-    PyObject* (*UnicodeFromString)(const char*);
-    int (*SequenceContains)(PyObject*, PyObject*);
-    PyObject* (*ErrOccurred)(void);
-    void (*ErrClear)(void);
-    PyObject* (*BuildValue)(const char*, ...);
-    PyObject* (*BoolFromLong)(long);
-    int (*RunSimpleString)(const char*);
-    PyObject* None;
-    PyObject* True;
-} py;
-static int py_state = 0;
-static char py_missing[64];
-
-static int py_resolve(void)
-{
-    if (py_state) return py_state > 0;
-#define PYSYM(field, name) \
-    if (!(*(void**)&py.field = dlsym(RTLD_DEFAULT, name))) return snprintf(py_missing, sizeof py_missing, "%s", name), (py_state = -1), 0
-    PYSYM(GILState_Ensure, "PyGILState_Ensure");
-    PYSYM(GILState_Release, "PyGILState_Release");
-    PYSYM(GILState_GetThisThreadState, "PyGILState_GetThisThreadState");
-    PYSYM(EvalSaveThread, "PyEval_SaveThread");
-    PYSYM(IncRef, "Py_IncRef");
-    PYSYM(DecRef, "Py_DecRef");
-    PYSYM(ImportModule, "PyImport_ImportModule");
-    PYSYM(GetAttrString, "PyObject_GetAttrString");
-    PYSYM(CallMethod, "PyObject_CallMethod");
-    PYSYM(CallFunctionObjArgs, "PyObject_CallFunctionObjArgs");
-    PYSYM(TupleNew, "PyTuple_New");
-    PYSYM(TupleSetItem, "PyTuple_SetItem");
-    PYSYM(TupleGetItem, "PyTuple_GetItem");
-    PYSYM(LongFromUnsignedLong, "PyLong_FromUnsignedLong");
-    PYSYM(LongFromLong, "PyLong_FromLong");
-    PYSYM(LongAsLong, "PyLong_AsLong");
-    PYSYM(FloatFromDouble, "PyFloat_FromDouble");
-    PYSYM(FloatAsDouble, "PyFloat_AsDouble");
-    PYSYM(ListSize, "PyList_Size");
-    PYSYM(ListGetItem, "PyList_GetItem");
-    PYSYM(ListSetItem, "PyList_SetItem");
-    PYSYM(BytesAsString, "PyBytes_AsString");
-    PYSYM(BytesSize, "PyBytes_Size");
-    PYSYM(BytesFromStringAndSize, "PyBytes_FromStringAndSize");
-    PYSYM(ObjectIsTrue, "PyObject_IsTrue");
-    PYSYM(ObjectStr, "PyObject_Str");
-    PYSYM(ObjectSetAttr, "PyObject_SetAttr");
-    PYSYM(UnicodeAsUTF8, "PyUnicode_AsUTF8");
-    PYSYM(UnicodeFromString, "PyUnicode_FromString");
-    PYSYM(SequenceContains, "PySequence_Contains");
-    PYSYM(ErrOccurred, "PyErr_Occurred");
-    PYSYM(ErrClear, "PyErr_Clear");
-    PYSYM(BuildValue, "Py_BuildValue");
-    PYSYM(BoolFromLong, "PyBool_FromLong");
-    PYSYM(RunSimpleString, "PyRun_SimpleString");
-#undef PYSYM
-    int g = py.GILState_Ensure();
-    py.None = py.BuildValue("");
-    py.True = py.BoolFromLong(1);
-    py.GILState_Release(g);
-    if (!py.None || !py.True) return snprintf(py_missing, sizeof py_missing, "None or True"), (py_state = -1), 0;
-    return (py_state = 1);
-}
-
-/* The GIL; a host thread Python does not know gets a thread state once and keeps it (as the FMI
-   2.0 shim: creating one per call costs page faults). */
-static int gil(void)
-{
-    static __thread int kept = 0;
-    if (!kept) {
-        kept = 1;
-        if (!py.GILState_GetThisThreadState()) {
-            py.GILState_Ensure();
-            py.EvalSaveThread();
-        }
-    }
-    return py.GILState_Ensure();
-}
+#define py ftm_py
+#define gil ftm_py_gil
 
 /* ------------------------------------------------------------------------------ instances */
 #define LIVE_MAGIC 0x66746d616e693321ULL
@@ -322,7 +52,7 @@ typedef struct {
     fmi3InstanceEnvironment env;
     fmi3LogMessageCallback logger;
     int logging;
-    int worst;
+    ftm_call_log log;     /* the worst status logged during the current call */
     PyObject* inst;       /* ftmanip.fmi.fmi3.Instance */
     PyObject* values;     /* the slave's value list */
     PyObject* slave;
@@ -346,7 +76,7 @@ typedef struct { unsigned long long magic; PyObject* obj; } State;
 
 static void log_to(Inst* s, fmi3Status status, const char* category, const char* msg)
 {
-    if ((int)status > s->worst) s->worst = (int)status;
+    ftm_call_note(&s->log, (int)status);
     if (s->logger && (s->logging || status >= fmi3Error)) s->logger(s->env, status, category ? category : "", msg);
 }
 
@@ -360,11 +90,7 @@ static void logf_(Inst* s, fmi3Status status, const char* fmt, ...)
     log_to(s, status, status >= fmi3Error ? "logStatusError" : "logAll", buf);
 }
 
-static fmi3Status merge(Inst* s, fmi3Status st)
-{
-    int w = s->worst > fmi3Error ? fmi3Error : s->worst;
-    return (int)st >= w ? st : (fmi3Status)w;
-}
+static fmi3Status merge(Inst* s, fmi3Status st) { return (fmi3Status)ftm_call_status(&s->log, (int)st, fmi3Error); }
 
 /* A Python exception where none should be (the Python side catches everything): logged, fmi3Error. */
 static void py_failure(Inst* s, const char* call)
@@ -418,7 +144,7 @@ static int attach(Inst* s)
     s->step = py.GetAttrString(s->inst, "step");
     s->direct = py.GetAttrString(s->inst, "direct");
     s->sizes = py.GetAttrString(s->inst, "sizes");
-    PyObject* ft = py.GetAttrString(s->inst, "has_ft");
+    PyObject* ft = py.GetAttrString(s->inst, "has_computed_outputs");
     s->has_ft = ft ? py.ObjectIsTrue(ft) == 1 : 0;
     if (ft) py.DecRef(ft);
     ptrdiff_t nv = s->values ? py.ListSize(s->values) : -1;
@@ -470,7 +196,7 @@ static PyObject* vr_tuple(const fmi3ValueReference vr[], size_t n)
     if (!LIVE(c)) return fmi3Error;                                 \
     Inst* s = (Inst*)(c);                                           \
     int g_ = gil();                                                 \
-    s->worst = fmi3OK;                                              \
+    ftm_call_begin(&s->log);                                        \
     fmi3Status st = fmi3OK;                                         \
     const char* call_ = call;                                       \
     (void)call_
@@ -547,32 +273,20 @@ static int token_ok(const char* resources, const char* token, char* why, size_t 
     return 1;
 }
 
-/* Python code run before an instantiation: the FMU's resources folder first on sys.path, and the
-   modules of FMUs whose folders are gone forgotten (as the FMI 2.0 shim does). */
-static const char* prepare_code =
-    "(lambda sys, os, gc, res, model: ("
-    " [sys.modules.pop(n, None) and None for n, m in list(sys.modules.items())"
-    "  if (n.split('.')[0] == 'ftmanip' or n.endswith('_ftimpl') or n == model)"
-    "  and getattr(m, '__file__', None) and not os.path.exists(m.__file__)],"
-    " [sys.path.remove(p) for p in list(sys.path)"
-    "  if isinstance(p, str) and os.path.basename(p) == 'resources' and not os.path.isdir(p)],"
-    " [sys.path_importer_cache.pop(p, None) for p in list(sys.path_importer_cache)"
-    "  if isinstance(p, str) and not os.path.exists(p)],"
-    " res in sys.path or sys.path.insert(0, res)))"
-    "(__import__('sys'), __import__('os'), __import__('gc'), RES, MODEL)";
-
-static int run_prepare(const char* resources, const char* model)
+/* Before an instantiation: the modules of FMUs whose folders are gone forgotten (the shim's
+   ftm_forget_stale_modules), then this FMU's resources folder first on sys.path (the slave module
+   and its ftmanip are imported from there, as pythonfmu does for the FMI 2.0 edition). */
+static int prepare_path(const char* resources)
 {
-    /* the folder and the name go in as Python string literals: refuse what would need escaping */
-    for (const char* p = resources; *p; p++)
+    for (const char* p = resources; *p; p++)  /* it goes in as a Python string literal */
         if (*p == '\'' || *p == '\\' || (unsigned char)*p < 32) return 0;
-    size_t n = strlen(prepare_code) + strlen(resources) + strlen(model) + 16;
-    char* code = (char*)malloc(n);
-    if (!code) return 0;
-    const char* r = strstr(prepare_code, "RES, MODEL");
-    snprintf(code, n, "%.*s'%s', '%s')", (int)(r - prepare_code), prepare_code, resources, model);
-    int rc = py.RunSimpleString(code);
-    free(code);
+    static const char* code = "(lambda sys, res: res in sys.path or sys.path.insert(0, res))(__import__('sys'), '%s')";
+    size_t n = strlen(code) + strlen(resources) + 1;
+    char* text = (char*)malloc(n);
+    if (!text) return 0;
+    snprintf(text, n, code, resources);
+    int rc = py.RunSimpleString(text);
+    free(text);
     return rc == 0;
 }
 
@@ -588,12 +302,12 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
     (void)visible; (void)earlyReturnAllowed; (void)requiredIntermediateVariables;
     (void)nRequiredIntermediateVariables; (void)intermediateUpdate;
     char why[1200], model[256], resources[4096];
-    if (!ensure_python()) {
-        log_plain(logMessage, instanceEnvironment, fmi3Error, python_error);
+    if (!ftm_ensure_python()) {
+        log_plain(logMessage, instanceEnvironment, fmi3Error, ftm_python_error());
         return NULL;
     }
-    if (!py_resolve()) {
-        snprintf(why, sizeof why, "the Python C API in this process lacks %s", py_missing);
+    if (!ftm_py_resolve()) {
+        snprintf(why, sizeof why, "the Python C API in this process lacks %s", ftm_py_missing());
         log_plain(logMessage, instanceEnvironment, fmi3Error, why);
         return NULL;
     }
@@ -631,10 +345,11 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
     s->env = instanceEnvironment;
     s->logger = logMessage;
     s->logging = loggingOn ? 1 : 0;
+    ftm_forget_stale_modules();
     int g = gil();
     PyObject *mod = NULL, *front = NULL, *contract = NULL, *res = NULL;
     why[0] = 0;
-    if (!run_prepare(resources, model)) {
+    if (!prepare_path(resources)) {
         snprintf(why, sizeof why, "cannot put the FMU's resources folder %.900s on Python's path", resources);
     } else if (!(mod = py.ImportModule(model))) {
         snprintf(why, sizeof why, "cannot import the FMU's slave module %s from %.900s", model, resources);
@@ -662,7 +377,7 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
     if (py.ErrOccurred()) py.ErrClear();
     PyObject* o[] = {res, contract, front, mod};
     for (int i = 0; i < 4; i++) if (o[i]) py.DecRef(o[i]);
-    s->dirty_name = py.UnicodeFromString("_dirty");
+    s->dirty_name = py.UnicodeFromString("outputs_stale");
     int ok = s->inst && s->dirty_name && attach(s);
     if (s->inst && !ok && !why[0]) snprintf(why, sizeof why, "the FMU's Python slave lacks what fmi3_front.c uses");
     if (ok) flush(s);   /* what the slave logged while it was created */
@@ -850,7 +565,7 @@ static PyObject* get_typed(Inst* s, const char* kind, const fmi3ValueReference v
         py.DecRef(res);
         res = NULL;
         if (py.ErrOccurred()) py.ErrClear();
-        if (s->worst < fmi3Error) logf_(s, fmi3Error, "fmi3Get: the slave returned no values");
+        if (s->log.worst < fmi3Error) logf_(s, fmi3Error, "fmi3Get: the slave returned no values");
     } else if (!res) {
         py_failure(s, "fmi3Get");
     }
