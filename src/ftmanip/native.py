@@ -46,6 +46,12 @@ def _manifest() -> dict:
         return {}
 
 
+def _fmi3_contract() -> int:
+    from .fmi.fmi3 import FMI3_CONTRACT  # the FMI 3.0 front end's own contract (ftmanip.fmi.fmi3)
+
+    return FMI3_CONTRACT
+
+
 def library(name: str) -> Path:
     """The path of native library ``name`` (:data:`SHIM` or :data:`KERNEL`), checked: present, recorded
     by the build, built for this ftmanip's native contract, and, where its C sources are beside it (a
@@ -61,9 +67,10 @@ def library(name: str) -> Path:
     if not path.is_file() or entry is None:
         raise NativeMissing(f"ftmanip's native library {name} is missing from {PACKAGE}: reinstall ftmanip "
                             "(in a checkout: pip install -e .)")
-    if entry.get("native_contract") != NATIVE_CONTRACT:
+    expected = _fmi3_contract() if name == FMI3_FRONT else NATIVE_CONTRACT
+    if entry.get("native_contract") != expected:
         raise NativeMissing(f"ftmanip's native library {name} was built for native contract "
-                            f"{entry.get('native_contract')}, but this ftmanip keeps contract {NATIVE_CONTRACT}: "
+                            f"{entry.get('native_contract')}, but this ftmanip keeps contract {expected}: "
                             "reinstall ftmanip (in a checkout: pip install -e .)")
     sources = entry.get("sources", [])
     if all((PACKAGE / s).is_file() for s in sources) and sources_digest(PACKAGE, sources) != entry.get("sources_sha256"):
