@@ -109,6 +109,12 @@ def build_all(force: bool = False):
     yield from results
     fmus_changed = any(built for _, built in results)
     yield from build_ssps(force=force or fmus_changed)
+    from . import native
+
+    if native.supported():
+        from .ssp import build_ssps3
+
+        yield from build_ssps3(force=force or fmus_changed)
 
 
 def validate_paths(paths) -> list[str]:
@@ -117,7 +123,7 @@ def validate_paths(paths) -> list[str]:
 
     if not paths:
         paths = (sorted(layout.fmu_dir().glob("*.fmu")) + sorted(layout.fmu_dir().glob("3.0/*.fmu"))
-                 + sorted(layout.ssp_dir().glob("*.ssp")))
+                 + sorted(layout.ssp_dir().glob("*.ssp")) + sorted(layout.ssp_dir().glob("3.0/*.ssp")))
         if not paths:
             return ["nothing to validate: run ftmanip build first"]
     findings = []

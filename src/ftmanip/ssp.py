@@ -54,22 +54,23 @@ def _ssv(params: dict) -> str:
             f"  <ssv:Parameters>\n{rows}  </ssv:Parameters>\n</ssv:ParameterSet>\n")
 
 
-def _ssd(system) -> str:
+def _ssd(system, connections=None, fmu_dir="resources") -> str:
+    connections = system.connections if connections is None else connections
     kinds = {c.name: [] for c in system.components}  # component -> [(connector, kind)]
-    for a, ca, b, cb in system.connections:
+    for a, ca, b, cb in connections:
         kinds[a].append((ca, "output"))
         kinds[b].append((cb, "input"))
     comps = ""
     for comp in system.components:
         conns = "".join(f'          <ssd:Connector name={quoteattr(n)} kind="{k}"><ssc:Real/></ssd:Connector>\n'
                         for n, k in sorted(kinds[comp.name], key=lambda nk: (nk[1], nk[0])))
-        comps += (f'      <ssd:Component name="{comp.name}" source="resources/{comp.fmu}.fmu" '
+        comps += (f'      <ssd:Component name="{comp.name}" source="{fmu_dir}/{comp.fmu}.fmu" '
                   'type="application/x-fmu-sharedlibrary">\n'
                   f"        <ssd:Connectors>\n{conns}        </ssd:Connectors>\n"
                   f'        <ssd:ParameterBindings>\n          <ssd:ParameterBinding source="resources/{comp.name}.ssv"/>\n'
                   f"        </ssd:ParameterBindings>\n      </ssd:Component>\n")
     cons = "".join(f'      <ssd:Connection startElement="{a}" startConnector={quoteattr(ca)} '
-                   f'endElement="{b}" endConnector={quoteattr(cb)}/>\n' for a, ca, b, cb in system.connections)
+                   f'endElement="{b}" endConnector={quoteattr(cb)}/>\n' for a, ca, b, cb in connections)
     xmlns = "".join(f'\n    xmlns:{p}="{u}"' for p, u in NS.items())
     return ('<?xml version="1.0" encoding="UTF-8"?>\n'
             f'<ssd:SystemStructureDescription version="1.0" name="{system.name}"{xmlns}>\n'
@@ -141,6 +142,72 @@ def build_ssps(force: bool = False):
         yield out, True
 
 
+# --- FMI 3.0 editions --------------------------------------------------------------------------
+
+FMI3_DIR = "3.0"   # ssp/3.0/<System>.ssp: the system of the FMI 3.0 editions (fmus/3.0/<FMU>.fmu)
+
+
+def array_connections(connections) -> list:
+    """The connections of a system between FMI 3.0 editions: each set ``a.x[1..n] -> b.y[1..n]``
+    (the joint vectors) as one connection of the arrays ``a.x -> b.y``; others as they are."""
+    import re
+
+    elem = re.compile(r"^(.*)\[(\d+)\]$")
+    groups, order = {}, []
+    for a, ca, b, cb in connections:
+        ma, mb = elem.match(ca), elem.match(cb)
+        key = (a, ma.group(1), b, mb.group(1)) if ma and mb and ma.group(2) == mb.group(2) else (a, ca, b, cb)
+        if key not in groups:
+            groups[key] = []
+            order.append(key)
+        groups[key].append(int(ma.group(2)) if ma and mb and ma.group(2) == mb.group(2) else None)
+    out = []
+    for key in order:
+        idx = groups[key]
+        if None not in idx and sorted(idx) == list(range(1, len(idx) + 1)) and len(idx) > 1:
+            out.append(key)
+        else:
+            a, ca, b, cb = key
+            out += ([(a, f"{ca}[{i}]", b, f"{cb}[{i}]") for i in idx] if None not in idx else [key])
+    return out
+
+
+def ssd3(system) -> str:
+    """The SSD of ``system`` with FMI 3.0 components: array connections; the SSVs stay (each
+    element of an array parameter bound by its name ``name[i]``)."""
+    return _ssd(system, array_connections(system.connections))
+
+
+def ssp3_path(system) -> Path:
+    return layout.ssp_dir() / FMI3_DIR / f"{getattr(system, 'name', system)}.ssp"
+
+
+def build_ssps3(force: bool = False):
+    """Yield (path, built) for ssp/3.0/<System>.ssp of every system: its SSD with array connections
+    (:func:`ssd3`), the same SSVs, the FMI 3.0 editions (built, not committed: made from
+    ftmanip.systems at every build, rebuilt when an input changes)."""
+    ssp_dir, fmu_dir = layout.ssp_dir(), layout.fmu_dir() / FMI3_DIR
+    for system in SYSTEMS.values():
+        src = ssp_dir / system.name
+        data = {SSD: ssd3(system).encode(),
+                **{f"resources/{c.name}.ssv": (src / "resources" / f"{c.name}.ssv").read_bytes()
+                   for c in system.components},
+                **{f"resources/{c.fmu}.fmu": (fmu_dir / f"{c.fmu}.fmu").read_bytes() for c in system.components}}
+        h = hashlib.sha256()
+        for arc, b in data.items():
+            h.update(arc.encode() + b"\0" + hashlib.sha256(b).digest())
+        out = ssp3_path(system)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        if not force and stored_digest(out) == h.hexdigest():
+            yield out, False
+            continue
+        with atomic_path(out) as tmp, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
+            for arc, b in data.items():
+                z.writestr(zipfile.ZipInfo(arc, (1980, 1, 1, 0, 0, 0)), b, zipfile.ZIP_DEFLATED)
+            z.comment = DIGEST_PREFIX + h.hexdigest().encode()
+        yield out, True
+
+
 # --- validation --------------------------------------------------------------------------------
 
 @lru_cache(maxsize=None)
@@ -176,7 +243,7 @@ def validate_ssp(path) -> list[str]:
     from fmpy.ssp.ssd import Component, read_ssd
 
     from .master.system import (MAX_EXTRACT_BYTES, SystemError_, default_experiment, member_problem,
-                                name_problem, references)
+                                name_problem, references, variables_of)
 
     path = Path(path)
     if not zipfile.is_zipfile(path):
@@ -245,7 +312,11 @@ def validate_ssp(path) -> list[str]:
             except Exception as e:  # noqa: BLE001
                 findings.append(f"{where}: cannot read the modelDescription of {src}: {e}")
                 continue
-            var = {v.name: v for v in md.modelVariables}
+            try:  # FMI 3.0: types as SSP names them (Float64 Real, ...), array elements as name[i]
+                var = variables_of(md)
+            except ValueError as e:
+                findings.append(f"{where}: {src}: {e}")
+                continue
             for k in c.connectors:
                 v = var.get(k.name)
                 t = ctype.get((name, k.name))
