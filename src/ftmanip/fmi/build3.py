@@ -77,11 +77,12 @@ def build_fmu3(fmu2: Path, script: Path, dest_dir: Path) -> Path:
     """Write the FMI 3.0 edition of ``fmu2`` (built from ``script``) as ``dest_dir/<Name>.fmu``."""
     fmu2, dest_dir = Path(fmu2), Path(dest_dir)
     front = front_library().read_bytes()
-    spec = slave_class(Path(script).resolve()).spec()
+    cls = slave_class(Path(script).resolve())
+    spec = cls.spec()
     with zipfile.ZipFile(fmu2) as z:
         md2 = ET.fromstring(z.read("modelDescription.xml"))
         model_id = md2.find("CoSimulation").get("modelIdentifier")
-        md3 = model_description3(md2, spec, model_id)
+        md3 = model_description3(md2, spec, model_id, getattr(cls, "KIND", None))
         dest_dir.mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryDirectory(prefix="ftmanip_fmu3_") as td:
             tmp = Path(td) / f"{model_id}.fmu"

@@ -75,18 +75,34 @@ def _split(name: str) -> Tuple[str, Optional[int]]:
     return name, None
 
 
-def arrays(spec) -> List[Array]:
-    """The FMI 3.0 variables of a slave's table: each run ``name[1] .. name[n]`` of consecutive rows
-    of one causality, type and variability is an array of dimension n; other rows are scalars."""
+def arrays(spec, kind=None) -> List[Array]:
+    """The FMI 3.0 variables of a slave's table.  With the slave's component kind
+    (ftmanip.kinds.Kind, ``KindSlave.KIND``), each signal of size n is an array of dimension n over
+    the rows the FMI 2.0 edition expands it into (a signal of size 0 a scalar); the other rows (the
+    parameters; every row of a slave without a kind) by their names: each run ``name[1] .. name[n]``
+    of consecutive rows of one causality, type and variability (a vector parameter, expanded the
+    same way) is an array of dimension n, any other row a scalar."""
     out: List[Array] = []
     rows = spec.rows
+    taken = set()
+    if kind is not None:
+        for sig in kind.signals:
+            names = [sig.name] if sig.size == 0 else [f"{sig.name}[{i}]" for i in range(1, sig.size + 1)]
+            idx = [spec.index[n] for n in names]
+            if idx != list(range(idx[0], idx[0] + len(idx))):
+                raise ValueError(f"signal {sig.name}: its rows are not consecutive")
+            out.append(Array(sig.name, idx[0], [rows[i] for i in idx]))
+            taken.update(idx)
     i = 0
     while i < len(rows):
+        if i in taken:
+            i += 1
+            continue
         base, idx = _split(rows[i].name)
         j = i + 1
         if idx == 1:
             r0 = rows[i]
-            while (j < len(rows) and _split(rows[j].name) == (base, j - i + 1)
+            while (j < len(rows) and j not in taken and _split(rows[j].name) == (base, j - i + 1)
                    and (rows[j].causality, rows[j].type, rows[j].variability) == (r0.causality, r0.type,
                                                                                   r0.variability)):
                 j += 1
@@ -94,7 +110,7 @@ def arrays(spec) -> List[Array]:
         else:
             out.append(Array(rows[i].name, i, [rows[i]]))
         i = j
-    return out
+    return sorted(out, key=lambda a: a.vr)
 
 
 def instantiate(module, instance_name: str, resources: str):
@@ -139,7 +155,7 @@ class Instance:
         self.has_computed_outputs = slave.has_computed_outputs
         self.queue = slave.log_queue
         self.step = slave.do_step
-        self.arrays = arrays(spec)
+        self.arrays = arrays(spec, getattr(self._cls, "KIND", None))
         n = len(spec.rows)
         self.time_vr = n
         sizes = bytearray(n + 1)

@@ -40,10 +40,11 @@ def _start(r) -> str:
     return str(s)
 
 
-def model_description3(md2: Element, spec, model_identifier: str) -> bytes:
+def model_description3(md2: Element, spec, model_identifier: str, kind=None) -> bytes:
     """The FMI 3.0 modelDescription.xml (bytes) of the FMU whose FMI 2.0 modelDescription is ``md2``
     (its model name, description, guid as instantiationToken, log categories and default
-    experiment are taken over) and whose slave's table view is ``spec``."""
+    experiment are taken over), whose slave's table view is ``spec`` and whose component kind, if
+    it has one, is ``kind`` (its signals are the arrays: :func:`ftmanip.fmi.fmi3.arrays`)."""
     keep = ("modelName", "description", "author", "version", "copyright", "license", "generationTool",
             "generationDateAndTime")
     attrs = {"fmiVersion": "3.0", **{k: md2.get(k) for k in keep if md2.get(k) is not None},
@@ -52,7 +53,7 @@ def model_description3(md2: Element, spec, model_identifier: str) -> bytes:
     SubElement(root, "CoSimulation", {
         "modelIdentifier": model_identifier, "canGetAndSetFMUState": "true", "canSerializeFMUState": "true",
         "canHandleVariableCommunicationStepSize": "true", "hasEventMode": "false"})
-    groups = arrays(spec)
+    groups = arrays(spec, kind)
     units = sorted({u for a in groups for u in [array_unit(a)] if u} | {"s"})
     ud = SubElement(root, "UnitDefinitions")
     for u in units:
