@@ -1,5 +1,5 @@
-"""Our FMUs in the C importers of ../shared/hosts (fmusim, the FMI Compliance Checker) with no
-setup: no LD_PRELOAD, PYTHONHOME or PYTHONPATH.  The status shim loads a libpython itself when the
+"""Our FMUs in the C importers of ../shared/hosts (fmusim, the FMI Compliance Checker; fmusim3 for the
+FMI 3.0 editions) with no setup: no LD_PRELOAD, PYTHONHOME or PYTHONPATH.  The status shim loads a libpython itself when the
 host has none, and never a second one into a host that has a Python."""
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from fmpy.util import read_csv
 
-from ftmanip.build import FMU_NAMES, fmu_path
+from ftmanip.build import FMU_NAMES, fmu3_path, fmu_path
 from test_generic_master import require
 
 HOSTS = Path(__file__).resolve().parents[1].parent / "shared" / "hosts" / "bin"
@@ -107,3 +107,62 @@ def test_a_python_host_keeps_its_own_interpreter(built):
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
     assert r.stdout.startswith("True"), r.stdout
+
+
+# --- FMI 3.0 editions in fmusim3 --------------------------------------------------------------------
+
+def _read_fmi3_csv(path):
+    """fmusim3's and fmpy's CSV of an FMI 3.0 FMU: {column: array}, an array variable's cell holding
+    its elements separated by spaces (-> a 2-D array)."""
+    lines = Path(path).read_text().splitlines()
+    names = [n.strip('"') for n in lines[0].split(",")]
+    rows = [ln.split(",") for ln in lines[1:] if ln]
+    return {n: np.array([[float(x) for x in r[i].split()] for r in rows]) for i, n in enumerate(names)}
+
+
+@pytest.mark.parametrize("name", FMU_NAMES)
+def test_fmusim3_runs_each_fmi3_edition_and_agrees_with_fmpy(built, tmp_path, name):
+    h = "1e-3"
+    r = subprocess.run([host("fmusim3"), "--interface-type", "cs", "--stop-time", "0.3", "--output-interval", h,
+                        "--output-file", str(tmp_path / "fmusim3.csv"), str(fmu3_path(name))],
+                       env=CLEAN, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stdout + r.stderr
+    p = subprocess.run([str(Path(sys.executable).parent / "fmpy"), "simulate", str(fmu3_path(name)), "--stop-time",
+                        "0.3", "--output-interval", h, "--output-file", str(tmp_path / "fmpy.csv")],
+                       capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    a, b = _read_fmi3_csv(tmp_path / "fmusim3.csv"), _read_fmi3_csv(tmp_path / "fmpy.csv")
+    assert len(a["time"]) == len(b["time"]) == 301
+    common = [c for c in b if c in a and c != "time"]
+    assert common and any(b[c].shape[1] == 3 for c in common)   # the joint vectors, as arrays
+    for c in common:  # both print 16 significant digits of the same numbers
+        assert np.max(np.abs(a[c] - b[c]) / np.maximum(1.0, np.abs(b[c]))) <= 1e-12, c
+
+
+def test_fmusim3_no_usable_python_is_an_fmi_error_with_the_fix(built, tmp_path):
+    for env, expected in ((dict(CLEAN, FTMANIP_LIBPYTHON=str(tmp_path / "libpython3.99.so.1.0")),
+                           f"FTMANIP_LIBPYTHON={tmp_path / 'libpython3.99.so.1.0'} cannot be loaded"),
+                          (dict(CLEAN, PYTHONHOME=str(tmp_path / "nonexistent")),
+                           f"cannot start with PYTHONHOME={tmp_path / 'nonexistent'} ")):
+        r = subprocess.run([host("fmusim3"), "--interface-type", "cs", "--stop-time", "0.01",
+                            str(fmu3_path("Manipulator3DOF"))], env=env, capture_output=True, text=True, timeout=120)
+        out = r.stdout + r.stderr
+        assert 0 < r.returncode < 128, out          # an error, not a crash
+        assert expected in out, out
+
+
+def test_fmusim3_an_fmi3_edition_missing_its_slave_module_is_an_fmi_error(built, tmp_path):
+    """Python has started (its thread runs until exit) and the slave cannot be imported: one line
+    naming the module and the Python error, and the host exits normally (no hang at exit)."""
+    import zipfile
+
+    broken = tmp_path / "Manipulator3DOF.fmu"
+    with zipfile.ZipFile(fmu3_path("Manipulator3DOF")) as zin, zipfile.ZipFile(broken, "w") as zout:
+        for item in zin.infolist():
+            if item.filename != "resources/Manipulator3DOF.py":
+                zout.writestr(item, zin.read(item.filename))
+    r = subprocess.run([host("fmusim3"), "--interface-type", "cs", "--stop-time", "0.01", str(broken)],
+                       env=CLEAN, capture_output=True, text=True, timeout=120)
+    out = r.stdout + r.stderr
+    assert 0 < r.returncode < 128, out
+    assert "cannot import the FMU's slave module Manipulator3DOF" in out and "ModuleNotFoundError" in out, out

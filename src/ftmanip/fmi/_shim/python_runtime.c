@@ -76,6 +76,11 @@ static void* owner_main(void* libpython)
         owner_set(-1);
         return NULL;
     }
+    /* threading's main thread is this one (the thread that finalizes), not the host thread that
+       happens to import threading first: else threading's shutdown in Py_FinalizeEx waits for
+       that host thread, which keeps its thread state until exit (ftm_py_gil), and the exit hangs */
+    int (*run)(const char*) = (int (*)(const char*))dlsym(libpython, "PyRun_SimpleString");
+    if (run) run("import threading");
     void* tstate = save(); /* the GIL for whoever calls */
     owner_set(1);
     pthread_mutex_lock(&owner.mutex);

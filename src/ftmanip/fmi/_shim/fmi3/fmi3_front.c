@@ -92,14 +92,30 @@ static void logf_(Inst* s, fmi3Status status, const char* fmt, ...)
 
 static fmi3Status merge(Inst* s, fmi3Status st) { return (fmi3Status)ftm_call_status(&s->log, (int)st, fmi3Error); }
 
+/* The pending Python exception as one line ("Type: message"; cleared), into text. */
+static void py_error_text(char* text, size_t n)
+{
+    snprintf(text, n, "(no Python exception)");
+    if (!py.ErrOccurred()) return;
+    PyObject *type = NULL, *value = NULL, *tb = NULL;
+    if (py.ErrGetRaisedException) value = py.ErrGetRaisedException();
+    else py.ErrFetch(&type, &value, &tb);
+    PyObject* cls = value ? py.GetAttrString(value, "__class__") : NULL;
+    PyObject* cname = cls ? py.GetAttrString(cls, "__name__") : NULL;
+    PyObject* str = value ? py.ObjectStr(value) : NULL;
+    const char* c = cname ? py.UnicodeAsUTF8(cname) : NULL;
+    const char* m = str ? py.UnicodeAsUTF8(str) : NULL;
+    snprintf(text, n, "%s: %s", c ? c : "exception", m ? m : "");
+    if (py.ErrOccurred()) py.ErrClear();
+    PyObject* o[] = {str, cname, cls, type, value, tb};
+    for (int i = 0; i < 6; i++) if (o[i]) py.DecRef(o[i]);
+}
+
 /* A Python exception where none should be (the Python side catches everything): logged, fmi3Error. */
 static void py_failure(Inst* s, const char* call)
 {
-    char text[512] = "(no message)";
-    if (py.ErrOccurred()) {
-        py.ErrClear();
-        snprintf(text, sizeof text, "a Python exception escaped ftmanip.fmi.fmi3");
-    }
+    char text[512];
+    py_error_text(text, sizeof text);
     logf_(s, fmi3Error, "%s: %s", call, text);
 }
 
@@ -352,7 +368,9 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
     if (!prepare_path(resources)) {
         snprintf(why, sizeof why, "cannot put the FMU's resources folder %.900s on Python's path", resources);
     } else if (!(mod = py.ImportModule(model))) {
-        snprintf(why, sizeof why, "cannot import the FMU's slave module %s from %.900s", model, resources);
+        char text[400];
+        py_error_text(text, sizeof text);
+        snprintf(why, sizeof why, "cannot import the FMU's slave module %s from %.600s (%s)", model, resources, text);
     } else if (!(front = py.ImportModule("ftmanip.fmi.fmi3"))
                || !(contract = py.GetAttrString(front, "FMI3_CONTRACT"))) {
         snprintf(why, sizeof why, "the FMU's ftmanip has no FMI 3.0 interface (ftmanip.fmi.fmi3): rebuild the FMU "
