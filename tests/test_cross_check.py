@@ -298,3 +298,52 @@ def test_a_failing_export_leaves_the_previous_one_whole(repo, tmp_path, monkeypa
     after = {p.relative_to(root): p.read_bytes() for p in root.rglob("*") if p.is_file()}
     assert after == before
     assert sorted(os.listdir(xc.tool_dir(root).parent)) == [__version__]
+
+
+# ============================================================================ FMI 3.0 editions
+def model_dir3(repo, name):
+    return xc.tool_dir(repo, fmi_version=xc.FMI3_VERSION) / name
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_fmi3_editions_are_exported_valid_and_their_references_are_the_fmi2_ones(repo, name):
+    """fmus/3.0/cs/linux64/ftmanip/<version>/<Model>/: the FMI 3.0 edition, the same experiment and
+    inputs (joint vectors as arrays), a reference that is the FMI 2.0 edition's element for element."""
+    d3, d2 = model_dir3(repo, name), xc.model_dir(repo, name)
+    assert validate_test_fmu(str(d3)) == []
+    assert read_model_description(str(d3 / f"{name}.fmu")).fmiVersion == "3.0"
+    assert (d3 / f"{name}_ref.opt").read_text() == (d2 / f"{name}_ref.opt").read_text()
+    for kind in ("ref", "in"):
+        if not (d2 / f"{name}_{kind}.csv").exists():
+            assert not (d3 / f"{name}_{kind}.csv").exists()
+            continue
+        a, b = read_csv(str(d3 / f"{name}_{kind}.csv")), read_csv(str(d2 / f"{name}_{kind}.csv"))
+        for col in b.dtype.names:
+            base, _, j = col.partition("[")
+            got = a[col] if not j else a[base][:, int(j[:-1]) - 1]
+            assert np.array_equal(got, b[col]), (kind, col)
+
+
+@pytest.mark.parametrize("name", ["Manipulator3DOF", "FiniteTimeController", "ClosedLoop"])
+def test_fmi3_importer_run_per_opt_passes_the_band_check(repo, name):
+    """fmpy as the importer of the FMI 3.0 folder (its .opt and _in.csv only), each array element
+    band-checked against the reference as a column of its own."""
+    d = model_dir3(repo, name)
+    opt = read_ref_opt_file(str(d / f"{name}_ref.opt"))
+    ref = read_csv(str(d / f"{name}_ref.csv"))
+    inputs = read_csv(str(d / f"{name}_in.csv")) if (d / f"{name}_in.csv").exists() else None
+    result = simulate_fmu(str(d / f"{name}.fmu"), start_time=opt["StartTime"], stop_time=opt["StopTime"],
+                          output_interval=opt["StepSize"], relative_tolerance=opt["RelTol"], input=inputs,
+                          output=list(ref.dtype.names[1:]))
+
+    def scalars(table):
+        cols = [("time", table["time"])]
+        for n in table.dtype.names[1:]:
+            v = table[n]
+            cols += [(f"{n}[{j + 1}]", v[:, j]) for j in range(v.shape[1])] if v.ndim == 2 else [(n, v)]
+        out = np.zeros(len(table), dtype=[(c, np.float64) for c, _ in cols])
+        for c, v in cols:
+            out[c] = v
+        return out
+
+    assert band(scalars(result), scalars(ref), opt) is None

@@ -24,7 +24,8 @@ def scripts():
 
 
 def test_the_runtime_is_exactly_what_the_fmus_import():
-    closure = runtime_closure([p.read_text() for p in scripts()], PKG)
+    # the scripts, and what the FMI 3.0 editions' front end imports by name (fmi/_shim/fmi3/fmi3_front.c)
+    closure = runtime_closure([p.read_text() for p in scripts()] + ["import ftmanip.fmi.fmi3"], PKG)
     assert closure | {"fmi/_guard.py"} == RUNTIME  # no module missing, none carried for nothing
 
 

@@ -511,8 +511,14 @@ def cmd_export_cross_check(a):
         sizes = ", ".join(f"{f.name} {f.stat().st_size / 1e3:.1f} kB" for f in sorted(folder.iterdir()))
         print(f"{name}: {sizes}")
 
+    from . import native
+    from .crosscheck import FMI3_VERSION, tool_dir
+
     dest = export(a.dir, progress=done)
     print(f"wrote {dest} (every model folder passes fmpy's validate_test_fmu)")
+    if native.supported():
+        print(f"wrote {tool_dir(a.dir, fmi_version=FMI3_VERSION)} (the FMI 3.0 editions, the same experiments; "
+              "every model folder passes fmpy's validate_test_fmu)")
 
 
 def cmd_export(a):

@@ -66,11 +66,57 @@ def model_dir(root, name: str, version: str | None = None) -> Path:
     return tool_dir(root, version) / name
 
 
-def tool_dir(root, version: str | None = None) -> Path:
-    """Our tool-version folder of a cross-check repository ``root``: what an export replaces."""
+def tool_dir(root, version: str | None = None, fmi_version: str = FMI_VERSION) -> Path:
+    """Our tool-version folder of a cross-check repository ``root``: what an export replaces
+    (``fmi_version`` "3.0": the FMI 3.0 editions' folder, ``fmus/3.0/cs/linux64/ftmanip/<version>``)."""
     from . import __version__
 
-    return Path(root) / "fmus" / FMI_VERSION / FMI_TYPE / PLATFORM / TOOL / (version or __version__)
+    return Path(root) / "fmus" / fmi_version / FMI_TYPE / PLATFORM / TOOL / (version or __version__)
+
+
+# --- the FMI 3.0 editions: the same experiments, joint vectors as arrays --------------------------
+FMI3_VERSION = "3.0"
+
+
+def _base(name: str) -> str:
+    return name.split("[", 1)[0] if name.endswith("]") else name
+
+
+def fmi3_columns(name: str) -> tuple:
+    """The reference variables of ``name``'s FMI 3.0 edition: the FMI 2.0 columns' variables (an
+    element ``x[j]`` stands for its array ``x``)."""
+    return tuple(dict.fromkeys(_base(c) for c in EXPERIMENTS[name].columns))
+
+
+def fmi3_table(table: np.ndarray) -> np.ndarray:
+    """A structured array of FMI 2.0 columns (``x[1]``, ``x[2]``, ``x[3]``, ...) with each run of
+    elements as one array field ``x`` of shape (n,), as fmpy reads and writes FMI 3.0 CSVs."""
+    groups: dict = {}
+    for n in table.dtype.names:
+        groups.setdefault(_base(n), []).append(n)
+    dtype = [(b, np.float64) if len(ns) == 1 and ns[0] == b else (b, np.float64, (len(ns),))
+             for b, ns in groups.items()]
+    out = np.zeros(len(table), dtype=dtype)
+    for b, ns in groups.items():
+        out[b] = table[ns[0]] if len(ns) == 1 and ns[0] == b else np.stack([table[n] for n in ns], axis=1)
+    return out
+
+
+def write_csv3(path, table: np.ndarray):
+    """An FMI 3.0 cross-check CSV: as :func:`write_csv`, an array's elements in one cell separated by
+    spaces (as fmusim3 and fmpy write them)."""
+    from .files import atomic_path
+
+    names = table.dtype.names
+    lines = [",".join(f'"{n}"' for n in names)]
+    for row in table:
+        cells = []
+        for n in names:
+            v = row[n]
+            cells.append(" ".join(map(_literal, np.ravel(v))) if np.ndim(v) else _literal(v))
+        lines.append(",".join(cells))
+    with atomic_path(path) as tmp:
+        tmp.write_text("\n".join(lines) + "\n")
 
 
 # ------------------------------------------------------------------------------------- files
@@ -145,7 +191,7 @@ def input_signal(name: str, recordings: dict | None = None) -> np.ndarray | None
     return table
 
 
-def simulate(fmu, name: str, inputs: np.ndarray | None = None) -> np.ndarray:
+def simulate(fmu, name: str, inputs: np.ndarray | None = None, columns=None) -> np.ndarray:
     """``fmu`` run by fmpy per its experiment: StartTime to StopTime, one communication step of
     StepSize per output row, RelTol, the inputs (as read from ``_in.csv``); the variables of the
     reference only.  This is both how the references are made and what the tests do as importer."""
@@ -161,7 +207,8 @@ def simulate(fmu, name: str, inputs: np.ndarray | None = None) -> np.ndarray:
     with Deferred() as signals, tempfile.TemporaryDirectory(prefix="ftmanip-xc-") as unzipped:
         extract(str(fmu), unzipped)
         result = simulate_fmu(unzipped, start_time=0.0, stop_time=exp.stop, output_interval=exp.step,
-                              relative_tolerance=exp.rel_tol, input=inputs, output=list(exp.columns),
+                              relative_tolerance=exp.rel_tol, input=inputs,
+                              output=list(exp.columns if columns is None else columns),
                               step_finished=lambda t, recorder: signals.signum is None)
     signals.raise_pending()
     return result
@@ -176,9 +223,9 @@ def thin(result: np.ndarray, name: str) -> np.ndarray:
     return result[::every]
 
 
-def reference_result(fmu, name: str, inputs: np.ndarray | None = None) -> np.ndarray:
+def reference_result(fmu, name: str, inputs: np.ndarray | None = None, columns=None) -> np.ndarray:
     """The ``_ref.csv`` table of ``name``: its FMU simulated per the experiment, thinned."""
-    return thin(simulate(fmu, name, inputs), name)
+    return thin(simulate(fmu, name, inputs, columns), name)
 
 
 def band_check(result: np.ndarray, reference: np.ndarray, name: str) -> str | None:
@@ -252,6 +299,27 @@ def _write_model(folder: Path, name: str, fmu: Path, recordings: dict):
         tmp.write_text(readme_text(name, read_model_description(str(fmu), validate=False)))
 
 
+def _write_model3(folder: Path, name: str, fmu3: Path, fmi2_folder: Path):
+    """The FMI 3.0 edition's model folder: the same experiment and inputs as the FMI 2.0 one
+    (``fmi2_folder``), arrays for the joint vectors; its reference is the FMI 3.0 edition's own run."""
+    from fmpy import read_model_description
+
+    from .files import atomic_path
+
+    folder.mkdir()
+    with atomic_path(folder / f"{name}.fmu") as tmp:
+        shutil.copyfile(fmu3, tmp)
+    with atomic_path(folder / f"{name}_ref.opt") as tmp:
+        tmp.write_text(opt_text(EXPERIMENTS[name]))
+    inputs = None
+    if (fmi2_folder / f"{name}_in.csv").is_file():
+        write_csv3(folder / f"{name}_in.csv", fmi3_table(read_csv(fmi2_folder / f"{name}_in.csv")))
+        inputs = read_csv(folder / f"{name}_in.csv")
+    write_csv3(folder / f"{name}_ref.csv", reference_result(fmu3, name, inputs, fmi3_columns(name)))
+    with atomic_path(folder / "ReadMe.txt") as tmp:
+        tmp.write_text(readme_text(name, read_model_description(str(fmu3), validate=False)))
+
+
 def check_model_dir(folder) -> list[str]:
     """Problems of one model folder by the rules: FMPy's ``validate_test_fmu``, and the sizes it
     checks with paths made relative (its messages name absolute paths)."""
@@ -259,6 +327,15 @@ def check_model_dir(folder) -> list[str]:
 
     folder = Path(folder)
     return [p.replace(str(folder) + os.sep, "") for p in validate_test_fmu(str(folder))]
+
+
+def check_destination_dir(root, dest: Path) -> Path:
+    from .files import OutputError, check_output_dir
+
+    check_output_dir(dest.parent, what=f"cross-check folder {root}")
+    if dest.exists() and not dest.is_dir():
+        raise OutputError(f"cross-check folder {root}: {dest} exists and is not a folder")
+    return dest
 
 
 def check_destination(root) -> Path:
@@ -294,7 +371,13 @@ def export(root, progress=None) -> Path:
     from .build import build_fmus, fmu_path
     from .files import atomic_dir
 
+    from . import native
+    from .build import fmu3_path
+
     dest = check_destination(root)
+    dest3 = tool_dir(root, fmi_version=FMI3_VERSION) if native.supported() else None
+    if dest3 is not None:
+        check_destination_dir(root, dest3)
     list(build_fmus())  # stale FMUs are rebuilt: the export is of the checkout as it is
     recordings = {}
     with atomic_dir(dest) as tmp:
@@ -306,6 +389,17 @@ def export(root, progress=None) -> Path:
                 raise ValueError(f"{name}: the exported folder breaks the cross-check rules: {problems[0]}")
             if progress is not None:
                 progress(name, folder)
+        if dest3 is not None:  # the FMI 3.0 editions, with the FMI 2.0 folders' experiments and inputs
+            with atomic_dir(dest3) as tmp3:
+                for name in EXPERIMENTS:
+                    folder = tmp3 / name
+                    _write_model3(folder, name, fmu3_path(name), tmp / name)
+                    problems = check_model_dir(folder)
+                    if problems:
+                        raise ValueError(f"{name} (FMI 3.0): the exported folder breaks the cross-check rules: "
+                                         f"{problems[0]}")
+                    if progress is not None:
+                        progress(name, folder)
     return dest
 
 
