@@ -389,3 +389,37 @@ def test_replace_takes_either_edition_in_the_cli(built, tmp_path):
     got = read_csv(str(out))
     for n in ref.dtype.names:
         assert np.array_equal(got[n], ref[n]), n
+
+
+# --- Ecos (the command line of the ecospy wheel) on the FMI 3.0 corrected SSP -----------------------
+
+def test_ecos_cli_on_the_fmi3_ssp_agrees_with_our_jacobi_or_shows_its_own_error(built, tmp_path):
+    """Measured with ecospy 0.7.2: Ecos loads the FMI 3.0 editions but treats every Float64 as a
+    scalar (fmi3GetFloat64 with nValues = nValueReferences) and cannot bind an array element from an
+    SSV; each such call gets fmi3Error from the FMU with the reason, and Ecos logs both.  When an
+    Ecos handles arrays, its result must be our Jacobi master's."""
+    import importlib.util
+    import os
+    from pathlib import Path
+
+    spec = importlib.util.find_spec("ecospy")  # not imported: it needs libtbb loaded first
+    if spec is None:
+        require(Path("ecospy (pip install ecospy tbb)"))
+    binary = os.path.join(os.path.dirname(spec.origin), "binaries", "ecos")
+    require(Path(binary))
+    loader = "/lib64/ld-linux-x86-64.so.2"  # the wheel ships the binary without its executable bit
+    env = dict(os.environ, LD_LIBRARY_PATH=os.path.join(sys.prefix, "lib"),  # libtbb from the tbb wheel
+               TMPDIR=str(tmp_path))  # Ecos unpacks the SSP there
+    p = subprocess.run([loader, binary, "simulate", "--path", str(ssp3_path("Manipulator_corrected")),
+                        "--stepSize", "0.001", "--stopTime", "0.05", "--parameterSet", "default", "--noParallel",
+                        "--logLevel", "debug"], env=env, cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    out = p.stdout + p.stderr
+    assert p.returncode == 0, out
+    if "does not match the 3 elements" in out:     # Ecos' own limitation, shown by its log
+        assert "Error fmi3GetFloat64: nValues = 1 does not match the 3 elements of the 1 variable(s) given" in out
+        assert "No variable named 'x0[1]' of type real registered for instance 'plant'" in out
+        return
+    ours = simulate(ssp3_path("Manipulator_corrected"), stop_time=0.05, algorithm="jacobi")
+    got = read_csv(str(tmp_path / "Manipulator_corrected.csv"))
+    for j in (1, 2, 3):
+        np.testing.assert_allclose(got["plant::x"][:, j - 1], ours[f"plant.x[{j}]"], rtol=0, atol=1e-10)
