@@ -22,6 +22,9 @@ SSP = Path(__file__).resolve().parents[1] / "ssp" / "Manipulator_corrected.ssp"
 RUNS = {
     "ftmanip run (our master, 3 FMUs)":
         f"import sys; from ftmanip.master import simulate; simulate({str(SSP)!r}, stop_time=float(sys.argv[1]), step=float(sys.argv[2]))",
+    "ftmanip run, FMI 3.0 editions (ssp/3.0/)":
+        f"import sys; from ftmanip.master import simulate; simulate({str(SSP.parent / '3.0' / SSP.name)!r}, "
+        "stop_time=float(sys.argv[1]), step=float(sys.argv[2]))",
     "ftmanip reference (in-process, no FMI)":
         "import sys; from ftmanip import reference, scenarios; "
         "reference.simulate(scenarios.CORRECTED, stop_time=float(sys.argv[1]), step=float(sys.argv[2]))",

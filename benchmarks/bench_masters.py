@@ -1,6 +1,7 @@
 """Wall time of the corrected scenario (10 s at h = 1e-4 s, 1e5 macro steps: ten times the
 controller's default rate, the workload the cost per step is measured on) in every master, each
-in a fresh subprocess of this one run: our master (``ftmanip run``), the in-process reference
+in a fresh subprocess of this one run: our master (``ftmanip run``) on the FMI 2.0 editions and on
+the FMI 3.0 editions (``ssp/3.0/``, the same system), the in-process reference
 (``ftmanip reference``), libcosim, fmpy's ``simulate_ssp`` and Ecos on the same .ssp.
 
     python benchmarks/bench_masters.py [--stop-time 10] [--step 1e-4] [--repeat 1] [--only]
@@ -20,6 +21,7 @@ RUN = {
     "ftmanip run (our master, 3 FMUs)": "from ftmanip.master import simulate as f; f(SSP, stop_time=T, step=H)",
     "ftmanip reference (in-process, no FMI)":
         "from ftmanip import reference, scenarios; f = lambda: reference.simulate(scenarios.CORRECTED, stop_time=T, step=H)",
+    "ftmanip run, FMI 3.0 editions (ssp/3.0/)": "from ftmanip.master import simulate as f; f(SSP3, stop_time=T, step=H)",
     "libcosim (libcosimpy, pinned to one CPU)": "from ftmanip.external import run_libcosim as f; f(SSP, stop_time=T, step=H)",
     "fmpy simulate_ssp": "from ftmanip.external import run_fmpy_ssp as f; f(SSP, stop_time=T, step=H)",
     "Ecos (ecospy, pinned to one CPU)": "from ftmanip.external import run_ecos as f; f(SSP, stop_time=T, step=H)",
@@ -28,6 +30,7 @@ RUN = {
 CHILD = """
 import json, sys, time
 SSP, T, H = sys.argv[1], float(sys.argv[2]), float(sys.argv[3])
+SSP3 = "/".join([*SSP.split("/")[:-1], "3.0", SSP.split("/")[-1]])  # the same system, FMI 3.0 editions
 {setup}
 t0 = time.perf_counter()
 {call}
@@ -51,13 +54,14 @@ def main():
     ap.add_argument("--repeat", type=int, default=1, help="best of N runs per master")
     ap.add_argument("--ssp", default="ssp/Manipulator_corrected.ssp")
     ap.add_argument("--only", action="store_true",
-                    help="only our master and the reference (the first two rows), runs interleaved")
+                    help="only our master (FMI 2.0 and FMI 3.0 editions) and the reference (the first three "
+                         "rows), runs interleaved")
     a = ap.parse_args()
     steps = round(a.stop_time / a.step)
     from ftmanip.build import build_all
 
     list(build_all())  # rebuild what is stale (a no-op otherwise)
-    masters = list(RUN.items())[:2] if a.only else list(RUN.items())
+    masters = list(RUN.items())[:3] if a.only else list(RUN.items())
     best = {name: None for name, _ in masters}
     # interleaved (each master once per round) so that drifts of the machine hit all alike
     for _ in range(a.repeat):

@@ -217,8 +217,13 @@ def version_text() -> str:
     built = native.contract(native.SHIM)
     libs = (f"native libraries built with contract {built}" if built is not None
             else "native libraries not built")
+    from .fmi.fmi3 import FMI3_CONTRACT
+
+    built3 = native.contract(native.FMI3_FRONT)
+    front3 = f"built with {built3}" if built3 is not None else "not built"
     return (f"ftmanip {__version__} (FMI 2.0 co-simulation; pythonfmu {pythonfmu}; "
-            f"native contract {NATIVE_CONTRACT}, {libs})")
+            f"native contract {NATIVE_CONTRACT}, {libs}; FMI 3.0 editions: front-end contract {FMI3_CONTRACT}, "
+            f"{front3})")
 
 
 def _outputs(a, inputs=(), sidecar=False):
