@@ -22,7 +22,9 @@ fails fmi3Instantiate... with one line logged):
    variable starting at each row, 0 elsewhere; the last for ``time``), ``has_computed_outputs``,
    ``slave`` (its ``outputs_stale`` is set to True after a direct store when has_computed_outputs),
    ``queue`` (the slave's log queue, messages with ``status``, ``category``, ``msg``), ``step``
-   (the slave's bound ``do_step``) and the methods below; none raises.
+   (the slave's bound ``do_step``) and the methods below; none raises.  A request for Float64
+   variables that lie one after the other in the table goes to the slave's ``get_span`` /
+   ``set_span`` (ftmanip.fmi.handover's contract), any other to ``get_float64`` / ``set_float64``.
 3. ``drain()`` -> list of (status, category, message) with the FMI 2.0 function names turned into
    their FMI 3.0 names, and the queue emptied.
 """

@@ -51,6 +51,7 @@ int ftm_py_resolve(void)
     PYSYM(BuildValue, "Py_BuildValue");
     PYSYM(BoolFromLong, "PyBool_FromLong");
     PYSYM(CallMethod, "PyObject_CallMethod");
+    PYSYM(CallFunction, "PyObject_CallFunction");
     PYSYM(TupleGetItem, "PyTuple_GetItem");
     PYSYM(LongFromLong, "PyLong_FromLong");
     PYSYM(BytesFromStringAndSize, "PyBytes_FromStringAndSize");

@@ -109,6 +109,7 @@ struct ftm_cpython {
     PyObject* (*UnicodeFromString)(const char*);
     /* used by the FMI 3.0 front end (fmi3/fmi3_front.c) */
     PyObject* (*CallMethod)(PyObject*, const char*, const char*, ...);
+    PyObject* (*CallFunction)(PyObject*, const char*, ...);
     PyObject* (*TupleGetItem)(PyObject*, ptrdiff_t);
     PyObject* (*LongFromLong)(long);
     PyObject* (*BytesFromStringAndSize)(const char*, ptrdiff_t);

@@ -58,6 +58,8 @@ typedef struct {
     PyObject* slave;
     PyObject* queue;
     PyObject* step;
+    PyObject* get_span;   /* the slave's get_span / set_span (handover contract): one block of rows */
+    PyObject* set_span;
     PyObject* direct;     /* bytes 2n */
     PyObject* sizes;      /* bytes n + 1 */
     PyObject* dirty_name;
@@ -143,9 +145,9 @@ static void flush(Inst* s)
 
 static void detach(Inst* s)
 {
-    PyObject* o[] = {s->values, s->slave, s->queue, s->step, s->direct, s->sizes};
-    for (int i = 0; i < 6; i++) if (o[i]) py.DecRef(o[i]);
-    s->values = s->slave = s->queue = s->step = s->direct = s->sizes = NULL;
+    PyObject* o[] = {s->values, s->slave, s->queue, s->step, s->direct, s->sizes, s->get_span, s->set_span};
+    for (int i = 0; i < 8; i++) if (o[i]) py.DecRef(o[i]);
+    s->values = s->slave = s->queue = s->step = s->direct = s->sizes = s->get_span = s->set_span = NULL;
     s->get_mask = s->set_mask = s->size_of = NULL;
     s->n = 0;
 }
@@ -160,11 +162,13 @@ static int attach(Inst* s)
     s->step = py.GetAttrString(s->inst, "step");
     s->direct = py.GetAttrString(s->inst, "direct");
     s->sizes = py.GetAttrString(s->inst, "sizes");
+    s->get_span = s->slave ? py.GetAttrString(s->slave, "get_span") : NULL;
+    s->set_span = s->slave ? py.GetAttrString(s->slave, "set_span") : NULL;
     PyObject* ft = py.GetAttrString(s->inst, "has_computed_outputs");
     s->has_ft = ft ? py.ObjectIsTrue(ft) == 1 : 0;
     if (ft) py.DecRef(ft);
     ptrdiff_t nv = s->values ? py.ListSize(s->values) : -1;
-    if (nv < 0 || !s->slave || !s->queue || !s->step || !s->direct || !s->sizes
+    if (nv < 0 || !s->slave || !s->queue || !s->step || !s->direct || !s->sizes || !s->get_span || !s->set_span
         || py.BytesSize(s->direct) != 2 * nv || py.BytesSize(s->sizes) != nv + 1) {
         if (py.ErrOccurred()) py.ErrClear();
         detach(s);
@@ -198,6 +202,24 @@ static int direct_rows(const Inst* s, const unsigned char* mask, const fmi3Value
         total += k;
     }
     return total == nValues;
+}
+
+/* The rows lo .. hi - 1 if vr[0..nvr) are Float64 variables one after the other in the table
+   holding nValues values in all (a master's usual request: consecutive arrays); else 0.  Such a
+   block goes to the slave's get_span / set_span, the same as get_real / set_real of its rows. */
+static int span_rows(const Inst* s, const fmi3ValueReference vr[], size_t nvr, size_t nValues, size_t* lo,
+                     size_t* hi)
+{
+    if (!nvr || !fast_enabled()) return 0;
+    size_t end = vr[0];
+    for (size_t i = 0; i < nvr; i++) {
+        size_t k = vr[i] < s->n ? s->size_of[vr[i]] : 0;
+        if (!k || vr[i] != end) return 0;
+        end += k;
+    }
+    *lo = vr[0];
+    *hi = end;
+    return end - vr[0] == nValues;
 }
 
 static PyObject* vr_tuple(const fmi3ValueReference vr[], size_t n)
@@ -521,8 +543,15 @@ fmi3Status fmi3GetFloat64(fmi3Instance c, const fmi3ValueReference vr[], size_t 
         }
         py.ErrClear();  /* not a float (a bug of the slave): the Python path says so */
     }
-    PyObject* vrs = vr_tuple(vr, nvr);
-    PyObject* res = vrs ? py.CallMethod(s->inst, "get_float64", "On", vrs, (ptrdiff_t)nValues) : NULL;
+    size_t lo, hi;
+    PyObject* vrs = NULL;
+    PyObject* res;
+    if (span_rows(s, vr, nvr, nValues, &lo, &hi)) {
+        res = py.CallFunction(s->get_span, "nn", (ptrdiff_t)lo, (ptrdiff_t)hi);
+    } else {
+        vrs = vr_tuple(vr, nvr);
+        res = vrs ? py.CallMethod(s->inst, "get_float64", "On", vrs, (ptrdiff_t)nValues) : NULL;
+    }
     if (!res) {
         py_failure(s, call_);
         st = fmi3Error;
@@ -563,11 +592,17 @@ fmi3Status fmi3SetFloat64(fmi3Instance c, const fmi3ValueReference vr[], size_t 
         }
         if (py.ErrOccurred()) py.ErrClear();  /* the Python path sets them all and reports */
     }
-    PyObject* vrs = vr_tuple(vr, nvr);
+    size_t lo, hi;
+    PyObject* vrs = NULL;
     PyObject* vals = py.TupleNew((ptrdiff_t)nValues);
     if (vals)
         for (size_t i = 0; i < nValues; i++) py.TupleSetItem(vals, (ptrdiff_t)i, py.FloatFromDouble(values[i]));
-    st = call_void(s, call_, vrs && vals ? py.CallMethod(s->inst, "set_float64", "OO", vrs, vals) : NULL);
+    if (span_rows(s, vr, nvr, nValues, &lo, &hi)) {
+        st = call_void(s, call_, vals ? py.CallFunction(s->set_span, "nnO", (ptrdiff_t)lo, (ptrdiff_t)hi, vals) : NULL);
+    } else {
+        vrs = vr_tuple(vr, nvr);
+        st = call_void(s, call_, vrs && vals ? py.CallMethod(s->inst, "set_float64", "OO", vrs, vals) : NULL);
+    }
     if (vals) py.DecRef(vals);
     if (vrs) py.DecRef(vrs);
     LEAVE();
