@@ -171,3 +171,33 @@ def test_the_built_fmu_keeps_the_contract_of_its_slave(built, name):
     r = subprocess.run([sys.executable, "-c", INSTANTIATE, str(fmu_path(name))], capture_output=True, text=True,
                        timeout=300)
     assert r.returncode == 0 and "instantiated" in r.stdout.splitlines(), r.stdout + r.stderr
+
+
+def test_the_fmi3_front_end_compiles_cleanly_and_exports_the_fmi3_api_only(tmp_path):
+    """The FMI 3.0 editions' binary: its own file plus the shim's FMI-version neutral ones, the
+    official FMI 3.0 headers, its contract from the build; it exports every FMI 3.0 function and
+    nothing else (none of the FMI 2.0 API, none of the shared insides)."""
+    from ftmanip.fmi.fmi3 import FMI3_CONTRACT
+
+    cc = find_c_compiler()
+    shim = ROOT / "src" / "ftmanip" / "fmi" / "_shim"
+    front = shim / "fmi3" / "fmi3_front.c"
+    text = front.read_text()
+    assert '#include "fmi3Functions.h"' in text and '#include "../shim.h"' in text
+    assert not re.search(r"typedef[^;]*\bfmi3(Status|Instance|Float64|Boolean|ValueReference)\b\s*;", text)
+    sources = [str(front), *(str(shim / n) for n in ("cpython.c", "logger.c", "loader.c", "python_runtime.c"))]
+    so = tmp_path / "front.so"
+    r = subprocess.run([*cc, "-std=gnu11", "-O2", "-shared", "-fPIC", "-fvisibility=hidden", "-Wall", "-Wextra",
+                        "-Werror", f"-I{fmi2_headers()}", f"-DFTMANIP_NATIVE_CONTRACT={handover.NATIVE_CONTRACT}",
+                        f"-DFTMANIP_FMI3_CONTRACT={FMI3_CONTRACT}", "-o", str(so), *sources, "-ldl", "-pthread"],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    nm = subprocess.run(["nm", "-D", "--defined-only", str(so)], capture_output=True, text=True, check=True)
+    exported = {ln.split()[-1] for ln in nm.stdout.splitlines() if ln.strip()}
+    header = (Path(fmi2_headers()) / "fmi3Functions.h").read_text()
+    api = set(re.findall(r"FMI3_Export\s+fmi3\w+TYPE\s+(fmi3\w+);", header))
+    assert api and exported == api, (api ^ exported)
+    r = subprocess.run([*cc, "-std=gnu11", "-fsyntax-only", f"-I{fmi2_headers()}",
+                        f"-DFTMANIP_NATIVE_CONTRACT={handover.NATIVE_CONTRACT}", str(front)],
+                       capture_output=True, text=True)
+    assert r.returncode != 0 and "FTMANIP_FMI3_CONTRACT" in r.stderr  # the contract must come from the build

@@ -392,7 +392,7 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
     } else if (!(mod = py.ImportModule(model))) {
         char text[400];
         py_error_text(text, sizeof text);
-        snprintf(why, sizeof why, "cannot import the FMU's slave module %s from %.600s (%s)", model, resources, text);
+        snprintf(why, sizeof why, "cannot import the FMU's slave module %.100s from %.600s (%.399s)", model, resources, text);
     } else if (!(front = py.ImportModule("ftmanip.fmi.fmi3"))
                || !(contract = py.GetAttrString(front, "FMI3_CONTRACT"))) {
         snprintf(why, sizeof why, "the FMU's ftmanip has no FMI 3.0 interface (ftmanip.fmi.fmi3): rebuild the FMU "
