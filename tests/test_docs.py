@@ -15,6 +15,7 @@ MACHINE = re.compile(r"(?<![\w.$])(/(work|root|home|tmp|opt|Users)/|[A-Z]:\\\\)|
 # a repository path: a top-level folder of ours, then a name; placeholders (<Name>) excluded
 REPO_PATH = re.compile(r"(?<![\w./-])((?:src|tests|benchmarks|docs|fmus|ssp|studies)/[\w./-]*\w)(::\w+)?")
 BUILT = (".fmu", ".ssp")  # made by ftmanip build, not committed
+BUILT_DIRS = ("fmus/3.0", "ssp/3.0")  # the FMI 3.0 editions and their SSPs, made by ftmanip build
 
 
 def _rel(p: Path) -> str:
@@ -36,7 +37,7 @@ def test_named_repository_files_exist(path):
             rel, test = m.group(1).rstrip("."), m.group(2)
             target = ROOT / rel
             after = line[m.end(1):m.end(1) + 1]
-            if rel.endswith(BUILT) or (after and after in "<*{"):  # built, or a pattern
+            if rel.endswith(BUILT) or rel.startswith(BUILT_DIRS) or (after and after in "<*{"):  # built, or a pattern
                 continue
             if not target.exists():
                 missing.append(f"line {n}: {rel}")
