@@ -236,7 +236,7 @@ def test_a_native_library_built_from_another_source_is_refused_in_one_line(tmp_p
     from ftmanip.master import kernel
 
     manifest = json.loads(native.MANIFEST.read_text())
-    manifest["libraries"][native.KERNEL]["source_sha256"] = "0" * 64
+    manifest["libraries"][native.KERNEL]["sources_sha256"] = "0" * 64
     (tmp_path / "native.json").write_text(json.dumps(manifest))
     monkeypatch.setattr(native, "MANIFEST", tmp_path / "native.json")
     with pytest.raises(native.NativeMissing, match=r"^ftmanip's native library master/_kernel.so was built from "
