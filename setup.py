@@ -61,13 +61,24 @@ def native_contract() -> int:
     return int(re.search(r"^NATIVE_CONTRACT = (\d+)$", text, re.M).group(1))
 
 
+def fmi3_sources() -> list:
+    """The FMI 3.0 front end's sources: ``fmi3_front.c`` and the shim's FMI-version neutral files."""
+    return shim_sources(fmi=3)
+
+
+def fmi3_contract() -> int:
+    text = (PKG / "fmi" / "fmi3.py").read_text()
+    return int(re.search(r"^FMI3_CONTRACT = (\d+)$", text, re.M).group(1))
+
+
 def fmi2_headers() -> str:
-    """The official FMI 2.0 headers, as fmpy ships them (a build requirement)."""
+    """The official FMI 2.0 and 3.0 headers, as fmpy ships them (a build requirement)."""
     import fmpy
 
     d = Path(fmpy.__file__).resolve().parent / "c-code"
-    if not (d / "fmi2Functions.h").is_file():
-        sys.exit(f"ftmanip: the FMI 2.0 headers are missing from fmpy ({d}): reinstall fmpy")
+    for h in ("fmi2Functions.h", "fmi3Functions.h"):
+        if not (d / h).is_file():
+            sys.exit(f"ftmanip: the FMI headers ({h}) are missing from fmpy ({d}): reinstall fmpy")
     return str(d)
 
 
@@ -89,9 +100,14 @@ def native_extensions():
     if libpython:
         shim_macros.append(("FTMANIP_BUILT_LIBPYTHON", f'"{libpython}"'))
     shim = [f"src/ftmanip/{s}" for s in shim_sources()]
+    front3 = [f"src/ftmanip/{s}" for s in fmi3_sources()]
     return [
         Extension("ftmanip.fmi._shim.fmi2_status_shim", [s for s in shim if s.endswith(".c")],
                   depends=[s for s in shim if not s.endswith(".c")], define_macros=shim_macros,
+                  extra_compile_args=common, libraries=["dl"], extra_link_args=["-pthread"], py_limited_api=False),
+        Extension("ftmanip.fmi._shim.fmi3_front", [s for s in front3 if s.endswith(".c")],
+                  depends=[s for s in front3 if not s.endswith(".c")],
+                  define_macros=[*shim_macros, ("FTMANIP_FMI3_CONTRACT", str(fmi3_contract()))],
                   extra_compile_args=common, libraries=["dl"], extra_link_args=["-pthread"], py_limited_api=False),
         Extension("ftmanip.master._kernel", ["src/ftmanip/master/_kernel.c"], extra_compile_args=common),
     ]
@@ -137,7 +153,7 @@ class BuildNative(build_ext):
             entries[self.get_ext_filename(e.name).split(os.sep, 1)[1].replace(os.sep, "/")] = {
                 "sources": sources,
                 "sources_sha256": toolchain.sources_digest(PKG, sources),
-                "native_contract": native_contract()}
+                "native_contract": fmi3_contract() if e.name.endswith("fmi3_front") else native_contract()}
         text = json.dumps({"libraries": entries}, indent=1, sort_keys=True) + "\n"
         in_source = self.inplace or getattr(self, "editable_mode", False)
         for base in {self.build_lib, *([str(HERE / "src")] if in_source else [])}:

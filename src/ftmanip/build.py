@@ -12,7 +12,7 @@ import zipfile
 from pathlib import Path
 
 from . import layout
-from .layout import fmu_path
+from .layout import fmu3_path, fmu_path
 from .ssp import build_ssps, validate_ssp
 from .systems import FMU_NAMES as COMPONENT_FMUS
 
@@ -25,6 +25,23 @@ def _require_checkout():
     src = layout.fmu_dir() / FMU_NAMES[0] / f"{FMU_NAMES[0]}.py"
     if not src.is_file():
         raise OSError(f"{src.parent}: FMU sources not found (ftmanip build needs a source checkout)")
+
+
+def fmu3_is_current(name: str) -> bool:
+    """The FMI 3.0 edition exists, carries the FMI 2.0 edition's resources and the package's front end."""
+    from .fmi.build3 import PLATFORM, front_library
+
+    path, path2 = fmu3_path(name), fmu_path(name)
+    if not (path.is_file() and path2.is_file()):
+        return False
+    try:
+        with zipfile.ZipFile(path) as z3, zipfile.ZipFile(path2) as z2:
+            same = (z3.read("resources/ftmanip/_fmu_build_id.txt") == z2.read("resources/ftmanip/_fmu_build_id.txt")
+                    and z3.read(f"resources/{name}_ftimpl.py") == z2.read(f"resources/{name}_ftimpl.py"))
+            front = z3.read(f"binaries/{PLATFORM}/{name}.so")
+    except (KeyError, zipfile.BadZipFile, OSError):
+        return False
+    return same and front == front_library().read_bytes()
 
 
 def fmu_is_current(name: str) -> bool:
@@ -47,16 +64,22 @@ def fmu_is_current(name: str) -> bool:
 
 
 def build_fmus(force: bool = False):
-    """Yield (path, built) for every FMU."""
+    """Yield (path, built) for every FMU: each FMI 2.0 edition, then (on Linux) its FMI 3.0 edition."""
     from .fmi.build import build_fmu, require_pythonfmu
+    from .fmi.build3 import build_fmu3
+    from . import native
 
     _require_checkout()
     require_pythonfmu()  # checked even when nothing is stale
     for name in FMU_NAMES:
-        if force or not fmu_is_current(name):
-            yield build_fmu(layout.fmu_dir() / name / f"{name}.py", layout.fmu_dir()), True
-        else:
-            yield fmu_path(name), False
+        script = layout.fmu_dir() / name / f"{name}.py"
+        built = force or not fmu_is_current(name)
+        yield (build_fmu(script, layout.fmu_dir()) if built else fmu_path(name)), built
+        if native.supported():
+            if built or not fmu3_is_current(name):
+                yield build_fmu3(fmu_path(name), script, fmu3_path(name).parent), True
+            else:
+                yield fmu3_path(name), False
 
 
 def build_all(force: bool = False):
@@ -65,6 +88,12 @@ def build_all(force: bool = False):
     yield from results
     fmus_changed = any(built for _, built in results)
     yield from build_ssps(force=force or fmus_changed)
+    from . import native
+
+    if native.supported():
+        from .ssp import build_ssps3
+
+        yield from build_ssps3(force=force or fmus_changed)
 
 
 def validate_paths(paths) -> list[str]:
@@ -72,7 +101,8 @@ def validate_paths(paths) -> list[str]:
     from .fmi.validate import validate_fmu
 
     if not paths:
-        paths = sorted(layout.fmu_dir().glob("*.fmu")) + sorted(layout.ssp_dir().glob("*.ssp"))
+        paths = (sorted(layout.fmu_dir().glob("*.fmu")) + sorted(layout.fmu_dir().glob("3.0/*.fmu"))
+                 + sorted(layout.ssp_dir().glob("*.ssp")) + sorted(layout.ssp_dir().glob("3.0/*.ssp")))
         if not paths:
             return ["nothing to validate: run ftmanip build first"]
     findings = []

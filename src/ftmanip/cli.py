@@ -217,8 +217,13 @@ def version_text() -> str:
     built = native.contract(native.SHIM)
     libs = (f"native libraries built with contract {built}" if built is not None
             else "native libraries not built")
+    from .fmi.fmi3 import FMI3_CONTRACT
+
+    built3 = native.contract(native.FMI3_FRONT)
+    front3 = f"built with {built3}" if built3 is not None else "not built"
     return (f"ftmanip {__version__} (FMI 2.0 co-simulation; pythonfmu {pythonfmu}; "
-            f"native contract {NATIVE_CONTRACT}, {libs})")
+            f"native contract {NATIVE_CONTRACT}, {libs}; FMI 3.0 editions: front-end contract {FMI3_CONTRACT}, "
+            f"{front3})")
 
 
 def _outputs(a, inputs=(), sidecar=False):
@@ -514,8 +519,14 @@ def cmd_export_cross_check(a):
         sizes = ", ".join(f"{f.name} {f.stat().st_size / 1e3:.1f} kB" for f in sorted(folder.iterdir()))
         print(f"{name}: {sizes}")
 
+    from . import native
+    from .crosscheck import FMI3_VERSION, tool_dir
+
     dest = export(a.dir, progress=done)
     print(f"wrote {dest} (every model folder passes fmpy's validate_test_fmu)")
+    if native.supported():
+        print(f"wrote {tool_dir(a.dir, fmi_version=FMI3_VERSION)} (the FMI 3.0 editions, the same experiments; "
+              "every model folder passes fmpy's validate_test_fmu)")
 
 
 def cmd_export(a):

@@ -119,6 +119,20 @@ def fmu_path(name: str) -> Path:
     return fmu_dir() / f"{name}.fmu"
 
 
+FMI3_DIR = "3.0"  # the FMI 3.0 editions: fmus/3.0/<Name>.fmu, ssp/3.0/<System>.ssp
+
+
+def fmu3_path(name: str) -> Path:
+    """The FMI 3.0 edition of FMU ``name``: same file and model name as the FMI 2.0 edition
+    :func:`fmu_path`, in the folder of its FMI version."""
+    return fmu_dir() / FMI3_DIR / f"{name}.fmu"
+
+
+def ssp3_path(system) -> Path:
+    """The system's archive with the FMI 3.0 editions."""
+    return ssp_dir() / FMI3_DIR / f"{getattr(system, 'name', system)}.ssp"
+
+
 def ssp_path(system) -> Path:
     """The built archive of a system (a ftmanip.systems.SystemDescription or its name)."""
     return ssp_dir() / f"{getattr(system, 'name', system)}.ssp"

@@ -1,7 +1,9 @@
 """The native libraries that the build backend compiled into the package (``setup.py``).
 
-- ``fmi/_shim/fmi2_status_shim.so``: the FMUs' status shim (all the C files of ``fmi/_shim/`` and
-  its header), copied into every FMU built on Linux;
+- ``fmi/_shim/fmi2_status_shim.so``: the FMUs' status shim (the ``fmi2_*.c`` and the FMI-version neutral C
+  files of ``fmi/_shim/`` and its header), copied into every FMU built on Linux;
+- ``fmi/_shim/fmi3_front.so``: the FMI 3.0 API of the FMUs' FMI 3.0 editions (``fmi/_shim/fmi3_front.c``
+  and the shim's FMI-version neutral files; ``ftmanip.fmi.fmi3``), the binary of every FMI 3.0 edition;
 - ``master/_kernel.so``: the master's inner loop (``ftmanip.master.kernel``).
 
 Nothing is compiled at run time and nothing compiled is loaded from outside the installed package.
@@ -24,6 +26,7 @@ from .toolchain import sources_digest
 PACKAGE = Path(__file__).resolve().parent
 MANIFEST = PACKAGE / "native.json"
 SHIM = "fmi/_shim/fmi2_status_shim.so"
+FMI3_FRONT = "fmi/_shim/fmi3_front.so"
 KERNEL = "master/_kernel.so"
 
 
@@ -43,6 +46,12 @@ def _manifest() -> dict:
         return {}
 
 
+def _fmi3_contract() -> int:
+    from .fmi.fmi3 import FMI3_CONTRACT  # the FMI 3.0 front end's own contract (ftmanip.fmi.fmi3)
+
+    return FMI3_CONTRACT
+
+
 def library(name: str) -> Path:
     """The path of native library ``name`` (:data:`SHIM` or :data:`KERNEL`), checked: present, recorded
     by the build, built for this ftmanip's native contract, and, where its C sources are beside it (a
@@ -58,9 +67,10 @@ def library(name: str) -> Path:
     if not path.is_file() or entry is None:
         raise NativeMissing(f"ftmanip's native library {name} is missing from {PACKAGE}: reinstall ftmanip "
                             "(in a checkout: pip install -e .)")
-    if entry.get("native_contract") != NATIVE_CONTRACT:
+    expected = _fmi3_contract() if name == FMI3_FRONT else NATIVE_CONTRACT
+    if entry.get("native_contract") != expected:
         raise NativeMissing(f"ftmanip's native library {name} was built for native contract "
-                            f"{entry.get('native_contract')}, but this ftmanip keeps contract {NATIVE_CONTRACT}: "
+                            f"{entry.get('native_contract')}, but this ftmanip keeps contract {expected}: "
                             "reinstall ftmanip (in a checkout: pip install -e .)")
     sources = entry.get("sources", [])
     if all((PACKAGE / s).is_file() for s in sources) and sources_digest(PACKAGE, sources) != entry.get("sources_sha256"):

@@ -121,18 +121,22 @@ def fmu_table() -> str:
     """The README's table of the FMUs: each kind's signals and readme facts (ftmanip.kinds), then
     ClosedLoop."""
     from .kinds import KINDS
+    from .layout import FMI3_DIR
     from .systems import FMU_NAMES
 
     def names(signals):
         return ", ".join(f"`{s.name}[j]`" if s.size else f"`{s.name}`" for s in signals)
 
-    rows = ["| FMU | inputs | outputs | readme |", "|---|---|---|---|"]
+    def editions(name):  # the FMI 2.0 and FMI 3.0 builds of one kind (ftmanip.layout)
+        return f"FMI 2.0 `fmus/{name}.fmu`, FMI 3.0 `fmus/{FMI3_DIR}/{name}.fmu`"
+
+    rows = ["| FMU | inputs | outputs | editions | readme |", "|---|---|---|---|---|"]
     for name in FMU_NAMES:
         k = KINDS[name]
         outs = names(k.outputs) + (f" ({k.summary})" if k.summary else "")
-        rows.append(f"| `{name}` | {names(k.inputs)} | {outs} | [fmus/{name}/readme.md](fmus/{name}/readme.md) |")
+        rows.append(f"| `{name}` | {names(k.inputs)} | {outs} | {editions(name)} | [fmus/{name}/readme.md](fmus/{name}/readme.md) |")
     rows.append("| `ClosedLoop` (the corrected system in one FMU) | `plant.tau_ext[j]` | every output as "
-                "`component.variable[j]` | [fmus/ClosedLoop/readme.md](fmus/ClosedLoop/readme.md) |")
+                f"`component.variable[j]` | {editions('ClosedLoop')} | [fmus/ClosedLoop/readme.md](fmus/ClosedLoop/readme.md) |")
     return "\n".join(rows)
 
 

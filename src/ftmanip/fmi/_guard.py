@@ -22,7 +22,8 @@ FTMANIP_RUNTIME = (
     "graph.py", "kinds.py", "laws.py", "loop.py", "observers.py", "parameters.py", "plant.py", "scenarios.py", "signals.py", "systems.py",
     "trajectory.py",
     "validation.py",
-    "fmi/__init__.py", "fmi/_guard.py", "fmi/handover.py", "fmi/kinds.py", "fmi/model_description.py",
+    "fmi/__init__.py", "fmi/_guard.py", "fmi/fmi3.py", "fmi/handover.py", "fmi/kinds.py",
+    "fmi/model_description.py",
     "fmi/parameters.py", "fmi/slave.py", "fmi/spans.py", "fmi/spec.py", "fmi/state.py", "fmi/units.py",
     "fmi/variables.py",
 )

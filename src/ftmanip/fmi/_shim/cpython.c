@@ -50,6 +50,12 @@ int ftm_py_resolve(void)
     PYSYM(UnicodeFromString, "PyUnicode_FromString");
     PYSYM(BuildValue, "Py_BuildValue");
     PYSYM(BoolFromLong, "PyBool_FromLong");
+    PYSYM(CallMethod, "PyObject_CallMethod");
+    PYSYM(CallFunction, "PyObject_CallFunction");
+    PYSYM(TupleGetItem, "PyTuple_GetItem");
+    PYSYM(LongFromLong, "PyLong_FromLong");
+    PYSYM(BytesFromStringAndSize, "PyBytes_FromStringAndSize");
+    PYSYM(RunSimpleString, "PyRun_SimpleString");
     *(void**)&ftm_py.ErrGetRaisedException = dlsym(RTLD_DEFAULT, "PyErr_GetRaisedException");
     if (!ftm_py.ErrGetRaisedException) PYSYM(ErrFetch, "PyErr_Fetch");
 #undef PYSYM

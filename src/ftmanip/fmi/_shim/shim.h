@@ -108,6 +108,13 @@ struct ftm_cpython {
     int (*ListSetItem)(PyObject*, ptrdiff_t, PyObject*);
     int (*ObjectSetAttr)(PyObject*, PyObject*, PyObject*);
     PyObject* (*UnicodeFromString)(const char*);
+    /* used by the FMI 3.0 front end (fmi3_front.c) */
+    PyObject* (*CallMethod)(PyObject*, const char*, const char*, ...);
+    PyObject* (*CallFunction)(PyObject*, const char*, ...);
+    PyObject* (*TupleGetItem)(PyObject*, ptrdiff_t);
+    PyObject* (*LongFromLong)(long);
+    PyObject* (*BytesFromStringAndSize)(const char*, ptrdiff_t);
+    int (*RunSimpleString)(const char*);
 };
 extern struct ftm_cpython ftm_py;
 int ftm_py_resolve(void);          /* 1 once ftm_py is complete; 0: ftm_py_missing() names what lacks */
