@@ -47,13 +47,14 @@ LAYERS = (
               "encoder", "actuator", "laws", "kinds")),
     # fmi.build / validate / readme build and check FMUs from outside: tooling, not the FMUs' glue
     ("fmi", ("fmi", "fmi._guard", "fmi.handover", "fmi.interfaces", "fmi.model_description", "fmi.parameters",
-             "fmi.slave", "fmi.spans", "fmi.spec", "fmi.state", "fmi.units", "fmi.variables", "fmi.kinds",
+             "fmi.slave", "fmi.spans", "fmi.spec", "fmi.state", "fmi.units", "fmi.variables", "fmi.kinds", "fmi.fmi3",
+             "fmi.model_description3",
              # the native libraries are checked against the contract the FMI glue keeps
              "native")),
     ("master", ("master", "master.*")),
     # loop: the in-process run of a system description (the reference, ClosedLoop)
     ("systems", ("scenarios", "systems", "loop")),
-    ("tooling", ("fmi.build", "fmi.validate", "fmi.readme", "build", "ssp", "reference", "metrics", "sweep",
+    ("tooling", ("fmi.build", "fmi.build3", "fmi.validate", "fmi.readme", "build", "ssp", "reference", "metrics", "sweep",
                  "sweep.*", "sweepspec", "cluster", "crosscheck", "studies", "report", "tuning", "sensitivity",
                  "comparison", "plot", "export", "external")),
     ("cli", ("cli", "__main__")),
