@@ -186,7 +186,7 @@ def test_the_fmi3_front_end_compiles_cleanly_and_exports_the_fmi3_api_only(tmp_p
     shim = ROOT / "src" / "ftmanip" / "fmi" / "_shim"
     front = shim / "fmi3_front.c"
     text = front.read_text()
-    assert '#include "fmi3Functions.h"' in text and '#include "../shim.h"' in text
+    assert '#include "fmi3Functions.h"' in text and '#include "shim.h"' in text
     assert not re.search(r"typedef[^;]*\bfmi3(Status|Instance|Float64|Boolean|ValueReference)\b\s*;", text)
     sources = [str(front), *(str(shim / n) for n in ("cpython.c", "logger.c", "loader.c", "python_runtime.c"))]
     so = tmp_path / "front.so"
