@@ -195,7 +195,8 @@ class FiniteTimeController(laws.ObserverEstimates):
         else:  # only the trapezoidal rule needs p(x_k) u_{k-1}
             w, phi_hat = self.dobs.estimate(ev, f, beta, vd)
         hp = self.h_prev[0]
-        mid = P.hold_midpoint and hp > 0.0 and self.started and not laws.holding(t, P.t_switch)
+        hold = laws.holding(t, P.t_switch)
+        mid = P.hold_midpoint and hp > 0.0 and self.started and not hold
         if mid:
             # u_k is held over [t_k, t_k + h]: take (12) at t_k + h/2 so that the held value is the
             # interval's mean to O(h^2), not its start value (O(h)).  Prediction with a = a_d
@@ -238,7 +239,7 @@ class FiniteTimeController(laws.ObserverEstimates):
             s = [w[0] + q[0], w[1] + q[1], w[2] + q[2]]
         tau_s = [q[0] - Phi[0], q[1] - Phi[1], q[2] - Phi[2]]
 
-        if laws.holding(t, P.t_switch):                            # (16): tau' = c_tau
+        if hold:                                                  # (16): tau' = c_tau
             tau = laws.hold_torque(self.x_hold, x, vh, P.hold_kp, P.hold_kd, model.weight)
         else:                                                     # (12)
             wx, wv, c2 = self._wx, self._wv, 2.0 - self._wx

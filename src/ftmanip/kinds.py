@@ -15,6 +15,7 @@ and one entry in :data:`KINDS`; using it in a system is one line in ftmanip.syst
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from operator import attrgetter
 from typing import Any, Dict, Optional, Protocol, Tuple
 
 from .actuator import Actuator, ActuatorParams
@@ -37,7 +38,7 @@ class Model(Protocol):
     A model is built from its parameter set, ``Model(params)``.  Per communication step t_k:
 
     1. :meth:`output` samples the inputs at t_k; afterwards every output of the kind is the
-       model attribute of the same name (``Signal.attr``).  It does not change the state: it may be
+       model attribute of the same name (``Signal.attr``; ``Signal.offset``: a part of it).  It does not change the state: it may be
        called again at the same t_k with other inputs (a master iterating, an importer setting an
        input twice) and the last call counts.
     2. :meth:`advance` commits the sample and moves the state from t_k (the master's: a plant
@@ -86,6 +87,10 @@ class Signal:
         An output a master reads only when recording (diagnostics): published when read.
     attr : str, optional
         The model's attribute holding it (default ``name``).
+    offset : int, optional
+        The signal is a view: elements ``offset`` .. ``offset + size - 1`` of the longer vector
+        ``attr`` (outputs held together, published as one slice when their value references
+        are consecutive too).
     """
 
     name: str
@@ -97,6 +102,7 @@ class Signal:
     start: Any = None
     lazy: bool = False
     attr: Optional[str] = None
+    offset: Optional[int] = None
 
     def __post_init__(self):
         if self.causality not in ("input", "output"):
@@ -115,6 +121,14 @@ class Signal:
     @property
     def attribute(self) -> str:
         return self.attr or self.name
+
+    def reader(self):
+        """model -> the signal's value (a list, or a float for a scalar)."""
+        get = attrgetter(self.attribute)
+        if self.offset is None:
+            return get
+        a, b = self.offset, self.offset + max(self.size, 1)
+        return (lambda m: get(m)[a]) if self.size == 0 else (lambda m: get(m)[a:b])
 
 
 def inp(name: str, quantity: str | None = None, description: str = "", **kw) -> Signal:
@@ -304,8 +318,8 @@ PLANT = Kind(
     PlantParams, Plant,
     (inp("u", "force", "joint {i} actuator force/torque (held over the step)"),
      inp("tau_ext", "force", "extra external disturbance on joint {i}"),
-     out("x", "position", "joint {i} position"),
-     out("v", "velocity", "joint {i} velocity"),
+     out("x", "position", "joint {i} position", attr="y", offset=0),
+     out("v", "velocity", "joint {i} velocity", attr="y", offset=3),
      out("tau_d", "force", "total disturbance acting on joint {i} (model + tau_ext)", attr="disturbance"),
      # computed with tau_d only when read (recording), not every step
      out("energy", unit="J", size=0, description="mechanical energy 0.5 v'M(x)v + (m1+m2+m3) g x1", lazy=True,
@@ -408,9 +422,9 @@ REFERENCE_TRAJECTORY = Kind(
     "ReferenceTrajectory",
     "Sinusoidal joint reference x_d, v_d, a_d (Chen et al., IEEE Access 2018, Section V)",
     TrajectoryParams, Trajectory,
-    (out("xd", "position", "reference position of joint {i}"),
-     out("vd", "velocity", "reference velocity of joint {i}"),
-     out("ad", "acceleration", "reference acceleration of joint {i}")),
+    (out("xd", "position", "reference position of joint {i}", attr="y", offset=0),
+     out("vd", "velocity", "reference velocity of joint {i}", attr="y", offset=3),
+     out("ad", "acceleration", "reference acceleration of joint {i}", attr="y", offset=6)),
     (), (0.0, 10.0, 1e-3),
     CrossCheck(
         10.0, 1e-2, (*_vec("xd"), *_vec("vd"), *_vec("ad")),

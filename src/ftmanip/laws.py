@@ -57,9 +57,8 @@ def holding(t: float, t_switch: float) -> bool:
 def hold_torque(x_hold, x, v_hat, kp, kd, weight: float) -> list:
     """c_tau of (16): a PD holding each joint at x(0) on the estimated velocity, plus the weight
     on the prismatic joint 1, kp (x(0) - x) - kd v_hat + [G, 0, 0]."""
-    tau = [kp[j] * (x_hold[j] - x[j]) - kd[j] * v_hat[j] for j in range(3)]
-    tau[0] += weight
-    return tau
+    return [kp[0] * (x_hold[0] - x[0]) - kd[0] * v_hat[0] + weight, kp[1] * (x_hold[1] - x[1]) - kd[1] * v_hat[1],
+            kp[2] * (x_hold[2] - x[2]) - kd[2] * v_hat[2]]
 
 
 def saturate(tau, u_upper, u_lower) -> list:

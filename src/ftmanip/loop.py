@@ -115,7 +115,7 @@ class Loop:
                 whole = (len({(a, b) for a, b, _ in slots}) == 1
                          and [e for _, _, e in slots] == (list(range(len(slots))) if s.size else [None]))
                 getters.append(("whole", slots[0][:2]) if whole else ("parts", slots))
-            outs = [(o.name, o.attribute) for o in kind.outputs]
+            outs = [(o.name, o.reader()) for o in kind.outputs]
             conn = [(o, a) for o, a in outs if (name, o) in connected]
             direct = kind.direct()
             # an FMU samples again before its step when an input was set after its outputs were
@@ -155,7 +155,7 @@ class Loop:
         for name, model, getters, conn, outs, _ in self._plan:
             model.output(tf, *(held[name] if self._jacobi else self._inputs(getters)))
             for o, a in (outs if full else conn):
-                values[(name, o)] = getattr(model, a)
+                values[(name, o)] = a(model)
         self._watch = [values[k] for k in self._connected]
 
     def refresh(self, name: str, tf: float) -> dict:
@@ -163,7 +163,7 @@ class Loop:
         for n, model, getters, _, outs, _ in self._plan:
             if n == name:
                 model.output(tf, *self._inputs(getters))
-                return {o: getattr(model, a) for o, a in outs}
+                return {o: a(model) for o, a in outs}
         raise KeyError(name)
 
     def finite(self) -> bool:

@@ -71,7 +71,7 @@ class Plant:
     """State y = [x1, x2, x3, v1, v2, v3]; :meth:`step` advances it over [t, t + h] with the
     command ``u`` and the extra external disturbance ``tau_ext`` held."""
 
-    __slots__ = ("params", "model", "dist", "t", "_y", "x", "v", "substep", "_k", "_c32", "_w", "_m11", "_a",
+    __slots__ = ("params", "model", "dist", "t", "y", "substep", "_k", "_c32", "_w", "_m11", "_a",
                  "_rhs_used", "_u", "_ext")
 
     def __init__(self, params: PlantParams | None = None, c32_as_printed: bool = False):
@@ -124,7 +124,6 @@ class Plant:
         self._u = u
         self._ext = tau_ext
 
-
     @property
     def disturbance(self):
         """The output tau_d: :meth:`tau_d` at the sampled time and external disturbance."""
@@ -140,16 +139,14 @@ class Plant:
     def set_state(self, state: dict):
         self.y = [float(q) for q in state["y"]]
 
+    # the outputs x and v are the two halves of y (their signals are views of it: ftmanip.kinds)
     @property
-    def y(self):
-        """The state [x1, x2, x3, v1, v2, v3]; setting it sets the outputs ``x`` and ``v`` too."""
-        return self._y
+    def x(self):
+        return self.y[0:3]
 
-    @y.setter
-    def y(self, y):
-        self._y = y
-        self.x = y[0:3]
-        self.v = y[3:6]
+    @property
+    def v(self):
+        return self.y[3:6]
 
     def tau_d(self, t=None, tau_ext=(0.0, 0.0, 0.0)):
         """Total disturbance acting: the model's tau_d(t, x) plus ``tau_ext``."""

@@ -26,9 +26,10 @@ class Trajectory:
     """``evaluate(t)`` returns (x_d, v_d, a_d), each a list of 3.
 
     In the model protocol of ftmanip.kinds (no inputs): after :meth:`output` at t or
-    :meth:`advance` to t + h the outputs ``xd``, ``vd``, ``ad`` are those of that time."""
+    :meth:`advance` to t + h the outputs ``xd``, ``vd``, ``ad`` are those of that time, held
+    together in ``y`` = x_d + v_d + a_d (their signals are views of it: ftmanip.kinds)."""
 
-    __slots__ = ("params", "_rows", "t", "xd", "vd", "ad")
+    __slots__ = ("params", "_rows", "t", "y")
 
     def __init__(self, params: TrajectoryParams | None = None):
         self.params = params or TrajectoryParams()
@@ -39,10 +40,27 @@ class Trajectory:
     def output(self, t):
         if t != self.t:
             self.t = t
-            self.xd, self.vd, self.ad = self.evaluate(t)
+            xd, vd, ad = self.evaluate(t)
+            self.y = xd + vd + ad
 
     def advance(self, h, t=None):
-        self.output((self.t if t is None else t) + h)
+        t = (self.t if t is None else t) + h
+        if t != self.t:  # output(t), inline: this is the trajectory FMU's doStep
+            self.t = t
+            xd, vd, ad = self.evaluate(t)
+            self.y = xd + vd + ad
+
+    @property
+    def xd(self):
+        return self.y[0:3]
+
+    @property
+    def vd(self):
+        return self.y[3:6]
+
+    @property
+    def ad(self):
+        return self.y[6:9]
 
     def get_state(self) -> dict:
         return {}  # a function of time only

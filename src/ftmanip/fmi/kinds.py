@@ -13,7 +13,7 @@ follow the signals, from the kind's parameter class.  An FMU script is then::
 
 from __future__ import annotations
 
-from operator import itemgetter
+from operator import attrgetter, itemgetter
 from typing import Dict, List
 
 from pythonfmu import DefaultExperiment
@@ -61,6 +61,70 @@ def lazy_outputs(kind) -> tuple:
     return tuple(e for s in kind.outputs if s.lazy for e in _elements(s))
 
 
+def _where(VR, s):
+    """The value references of signal ``s``: an index, or a slice of the values."""
+    vr = getattr(VR, s.name)
+    return vr if s.size == 0 else span(vr)
+
+
+def _nothing():
+    pass
+
+
+def _sampler(output, values, ins):
+    """sample(t): ``output(t, *inputs)`` with each input read from ``values`` (index or slice)."""
+    if not ins:
+        return output
+    if len(ins) == 1:
+        (a,) = ins
+        return lambda t: output(t, values[a])
+    if len(ins) == 2:
+        a, b = ins
+        return lambda t: output(t, values[a], values[b])
+    if len(ins) == 4:
+        a, b, c, d = ins
+        return lambda t: output(t, values[a], values[b], values[c], values[d])
+    get = itemgetter(*ins)
+    return lambda t: output(t, *get(values))
+
+
+def _pieces(kind, VR, signals):
+    """How to publish ``signals``: [(index or slice of the values, model -> value)].  Signals that
+    are views of one attribute (Signal.offset) on consecutive value references go as one slice."""
+    runs = []  # [lo, hi, attribute, offset or None, size], merged where possible
+    for s in sorted(signals, key=lambda s: _where(VR, s).start if s.size else _where(VR, s)):
+        w = _where(VR, s)
+        lo, hi = (w.start, w.stop) if s.size else (w, w + 1)
+        r = runs[-1] if runs else None
+        if (r and s.offset is not None and r[3] is not None and r[2] == s.attribute and r[1] == lo
+                and r[3] + r[4] == s.offset):
+            r[1], r[4] = hi, r[4] + hi - lo
+        else:
+            runs.append([lo, hi, s.attribute, s.offset, hi - lo, s])
+    pieces = []  # (index or slice of values, model -> value)
+    for lo, hi, attr, offset, n, s in runs:
+        if offset is None:
+            pieces.append((lo if s.size == 0 else slice(lo, hi), s.reader()))
+        else:
+            get = attrgetter(attr)
+            whole = max(t.offset + max(t.size, 1) for t in kind.outputs if t.offset is not None and t.attribute == attr)
+            if not (offset == 0 and n == whole):  # a part of the attribute
+                get = (lambda g, a, b: lambda m: g(m)[a:b])(get, offset, offset + n)
+            pieces.append((slice(lo, hi), get))
+    return pieces
+
+
+def _publish(values, model, pieces):
+    """publish(): store the ``pieces`` (of :func:`_pieces`) into ``values``."""
+    if not pieces:
+        return _nothing
+
+    def publish():
+        for i, get in pieces:
+            values[i] = get(model)
+    return publish
+
+
 class KindSlave(FtSlave):
     """The slave of a kind (``KIND``): built from its parameters at setup, per communication step
     the model protocol of ftmanip.kinds.Model -- the outputs at t_k from the inputs set at t_k,
@@ -83,61 +147,65 @@ class KindSlave(FtSlave):
     def setup(self):
         kind = self.KIND
         model = self.model = kind.model(unflatten(kind.params, self.get))
-        VR = self.VR
-
-        def where(s):
-            vr = getattr(VR, s.name)
-            return vr if s.size == 0 else span(vr)
-
-        def publisher(signals):  # values[i] = model.<attribute> for each, or None for none
-            pairs = [(where(s), s.attribute) for s in signals]
-            return tuple(pairs) or None
-
+        values, VR = self.values, self.VR
         direct = kind.direct()
-        ins = [where(s) for s in kind.inputs]
-        # the inputs as one tuple of slices of values (itemgetter takes slices)
-        get_in = (lambda v: ()) if not ins else (lambda v, g=itemgetter(ins[0]): (g(v),)) if len(ins) == 1 \
-            else itemgetter(*ins)
+        ins = [_where(VR, s) for s in kind.inputs]
         outs = kind.outputs
-        self._k = (model, get_in,
-                   publisher([s for s in outs if s.name in direct and not s.lazy]),
-                   publisher([s for s in outs if s.lazy]),
-                   publisher(kind.state_outputs()),
-                   # without direct outputs a set input does not mark the outputs stale: sample every step
-                   bool(ins) and not direct, bool(ins))
+        sample = _sampler(model.output, values, ins)
+        eager = _pieces(kind, VR, [s for s in outs if s.name in direct and not s.lazy])
+        state = _pieces(kind, VR, kind.state_outputs())
+        lazy = _publish(values, model, _pieces(kind, VR, [s for s in outs if s.lazy]))
+        publish_state = _publish(values, model, state)
+        advance = model.advance
+        # without direct outputs a set input does not mark the outputs stale: sample every step
+        always = bool(ins) and not direct
         self._k_fresh = False
-        self.compute_outputs()
-        self._publish(self._k[4])
 
-    def _publish(self, pairs):
-        if pairs:
-            v, m = self.values, self._k[0]
-            for i, name in pairs:
-                v[i] = getattr(m, name)
+        # specialised once here, not branched on per step (the hot path of every FMU): one
+        # piece to publish (the usual case) is stored inline
+        if len(eager) == 1:
+            (ei, eget), = eager
 
-    def compute_outputs(self):
-        k, v = self._k, self.values
-        model = k[0]
-        model.output(self._time, *k[1](v))
-        self._k_fresh = True
-        eager = k[2]
-        if eager:
-            for i, name in eager:
-                v[i] = getattr(model, name)
+            def compute_outputs():
+                sample(self._time)
+                self._k_fresh = True
+                values[ei] = eget(model)
+        else:
+            publish_eager = _publish(values, model, eager)
 
-    def compute_lazy_outputs(self):
-        self._publish(self._k[3])
+            def compute_outputs():
+                sample(self._time)
+                self._k_fresh = True
+                publish_eager()
 
-    def step(self, t, h):
-        model, get_in, _, _, state, always, has_inputs = self._k
-        if has_inputs and (always or not self._k_fresh or self.outputs_stale):
-            model.output(t, *get_in(self.values))  # the sample of t_k, also when no output was read
-        model.advance(h, t)  # from the master's t_k: a plant integrates from it
-        self._k_fresh = False
-        if state:
-            v = self.values
-            for i, name in state:
-                v[i] = getattr(model, name)
+        if len(state) == 1:
+            (si, sget), = state
+            if not ins:
+                def step(t, h):
+                    advance(h, t)  # from the master's t_k: a plant integrates from it
+                    values[si] = sget(model)
+            else:
+                def step(t, h):
+                    if always or not self._k_fresh or self.outputs_stale:
+                        sample(t)  # the sample of t_k, also when no output was read
+                    advance(h, t)
+                    self._k_fresh = False
+                    values[si] = sget(model)
+        elif not ins:
+            def step(t, h):
+                advance(h, t)
+                publish_state()
+        else:
+            def step(t, h):
+                if always or not self._k_fresh or self.outputs_stale:
+                    sample(t)
+                advance(h, t)
+                self._k_fresh = False
+                publish_state()
+
+        self.compute_outputs, self.step, self.compute_lazy_outputs = compute_outputs, step, lazy
+        compute_outputs()
+        publish_state()
 
     def get_internal_state(self):
         return self.model.get_state()
