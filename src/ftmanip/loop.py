@@ -14,6 +14,9 @@ so that this loop reproduces ``ftmanip run`` bit for bit.  Stdlib only: the Clos
 
 from __future__ import annotations
 
+from functools import partial
+from operator import itemgetter
+
 from . import graph, kinds
 from .dynamics import ManipulatorModel
 
@@ -132,7 +135,23 @@ class Loop:
                             self.values[(src, out)] = [0.0] * size if size else 0.0
         self._jacobi = algorithm == JACOBI
         self._connected = sorted(connected, key=lambda k: (pos[k[0]], k[1]))
-        self._watch = []
+        # built once: per component (model, output, fetch of its inputs, connected readers, all readers)
+        self._run = [(model, model.output, self._fetcher(getters), [((name, o), a) for o, a in conn],
+                      [((name, o), a) for o, a in outs]) for name, model, getters, conn, outs, _ in self._plan]
+        self._again = [(model.output, self._fetcher(getters)) for _, model, getters, _, _, again in self._plan if again]
+        self._advance = [model.advance for _, model, _, _, _, _ in self._plan]
+        self._vectors = [k for k in self._connected if self.kinds[k[0]].signal(k[1]).size]
+        self._scalars = [k for k in self._connected if not self.kinds[k[0]].signal(k[1]).size]
+
+    def _fetcher(self, getters):
+        """fetch(): the inputs of one component (a sequence, in its kind's input order)."""
+        values = self.values
+        if not getters:
+            return tuple
+        if all(how == "whole" for how, _ in getters):  # every input a whole output: one C call
+            get = itemgetter(*(arg for _, arg in getters))
+            return (lambda: (get(values),)) if len(getters) == 1 else partial(get, values)
+        return partial(self._inputs, getters)
 
     def _inputs(self, getters):
         values, fixed = self.values, self.fixed
@@ -151,12 +170,16 @@ class Loop:
         them when ``full``, else the connected ones) into :attr:`values`."""
         values = self.values
         if self._jacobi:
-            held = {name: self._inputs(getters) for name, _, getters, _, _, _ in self._plan}
-        for name, model, getters, conn, outs, _ in self._plan:
-            model.output(tf, *(held[name] if self._jacobi else self._inputs(getters)))
-            for o, a in (outs if full else conn):
-                values[(name, o)] = a(model)
-        self._watch = [values[k] for k in self._connected]
+            held = [fetch() for _, _, fetch, _, _ in self._run]
+            for (model, output, _, conn, outs), ins in zip(self._run, held):
+                output(tf, *ins)
+                for key, read in (outs if full else conn):
+                    values[key] = read(model)
+            return
+        for model, output, fetch, conn, outs in self._run:
+            output(tf, *fetch())
+            for key, read in (outs if full else conn):
+                values[key] = read(model)
 
     def refresh(self, name: str, tf: float) -> dict:
         """Sample one component again with its inputs as they are; {output: value}, all of them."""
@@ -168,18 +191,16 @@ class Loop:
 
     def finite(self) -> bool:
         """True if every connected output as last read is finite (a sum: NaN and inf propagate)."""
-        s = 0.0
-        for v in self._watch:
-            s += sum(v) if isinstance(v, list) else v
+        values = self.values
+        s = sum(map(sum, map(values.__getitem__, self._vectors))) + sum(map(values.__getitem__, self._scalars))
         return s - s == 0.0
 
     def advance(self, t: float, h: float):
         """Move every model from the master's t_k = ``t`` to t + h (after :meth:`point`)."""
-        for name, model, getters, _, _, again in self._plan:
-            if again:
-                model.output(t, *self._inputs(getters))
-        for _, model, _, _, _, _ in self._plan:
-            model.advance(h, t)
+        for output, fetch in self._again:
+            output(t, *fetch())
+        for advance in self._advance:
+            advance(h, t)
 
     def row(self):
         """Every output as last read, in component order (of the system) and output order."""
