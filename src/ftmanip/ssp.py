@@ -109,6 +109,22 @@ def write_sources(dest=None) -> list[Path]:
 
 # --- archives ----------------------------------------------------------------------------------
 
+def _write_archive(out: Path, data: dict, force: bool) -> bool:
+    """Write the archive ``out`` of ``data`` ({member: bytes}) atomically, with fixed member times and
+    the inputs' digest as its comment, unless ``out`` already holds that digest (and not ``force``).
+    True if it was written."""
+    h = hashlib.sha256()
+    for arc, b in data.items():
+        h.update(arc.encode() + b"\0" + hashlib.sha256(b).digest())
+    if not force and stored_digest(out) == h.hexdigest():
+        return False
+    with atomic_path(out) as tmp, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
+        for arc, b in data.items():
+            z.writestr(zipfile.ZipInfo(arc, (1980, 1, 1, 0, 0, 0)), b, zipfile.ZIP_DEFLATED)
+        z.comment = DIGEST_PREFIX + h.hexdigest().encode()
+    return True
+
+
 def build_ssps(force: bool = False):
     """Yield (path, built) for ssp/<System>.ssp of every system; rebuilds when the SSD, an SSV or
     an FMU changed (sha256 of all inputs kept in the zip comment)."""
@@ -124,18 +140,8 @@ def build_ssps(force: bool = False):
                                       for c in system.components},
                    **{f"resources/{c.fmu}.fmu": fmu_dir / f"{c.fmu}.fmu" for c in system.components}}
         data = {arc: p.read_bytes() for arc, p in members.items()}
-        h = hashlib.sha256()
-        for arc, b in data.items():
-            h.update(arc.encode() + b"\0" + hashlib.sha256(b).digest())
         out = ssp_dir / f"{system.name}.ssp"
-        if not force and stored_digest(out) == h.hexdigest():
-            yield out, False
-            continue
-        with atomic_path(out) as tmp, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
-            for arc, b in data.items():
-                z.writestr(zipfile.ZipInfo(arc, (1980, 1, 1, 0, 0, 0)), b, zipfile.ZIP_DEFLATED)
-            z.comment = DIGEST_PREFIX + h.hexdigest().encode()
-        yield out, True
+        yield out, _write_archive(out, data, force)
 
 
 # --- FMI 3.0 editions --------------------------------------------------------------------------
@@ -184,19 +190,9 @@ def build_ssps3(force: bool = False):
                 **{f"resources/{c.name}.ssv": (src / "resources" / f"{c.name}.ssv").read_bytes()
                    for c in system.components},
                 **{f"resources/{c.fmu}.fmu": (fmu_dir / f"{c.fmu}.fmu").read_bytes() for c in system.components}}
-        h = hashlib.sha256()
-        for arc, b in data.items():
-            h.update(arc.encode() + b"\0" + hashlib.sha256(b).digest())
         out = ssp3_path(system)
         out.parent.mkdir(parents=True, exist_ok=True)
-        if not force and stored_digest(out) == h.hexdigest():
-            yield out, False
-            continue
-        with atomic_path(out) as tmp, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
-            for arc, b in data.items():
-                z.writestr(zipfile.ZipInfo(arc, (1980, 1, 1, 0, 0, 0)), b, zipfile.ZIP_DEFLATED)
-            z.comment = DIGEST_PREFIX + h.hexdigest().encode()
-        yield out, True
+        yield out, _write_archive(out, data, force)
 
 
 # --- validation --------------------------------------------------------------------------------
