@@ -2,14 +2,14 @@
 
 - The native libraries (Linux): the FMUs' status shim (every C file of ``fmi/_shim/``, one
   library) and the master's C loop are compiled here, once, when the wheel (or an editable install)
-  is built, with the compiler ``ftmanip.toolchain.find_c_compiler`` finds (the one rule for every
+  is built, with the compiler ``ftmanip.native.toolchain.find_c_compiler`` finds (the one rule for every
   build of C code); at run time ftmanip compiles nothing.  No compiler: the build stops with one
   line saying so.
 - ``fmus/`` and ``ssp/`` (the sources of the FMUs and SSPs, which stay at the top of the checkout)
   go into the wheel as ``ftmanip/sources/``, so that an installed ftmanip builds and runs them from
-  any folder (``ftmanip.layout``).
+  any folder (``ftmanip.core.layout``).
 
-The names and flags of the native libraries are declared here only; ``ftmanip.native`` finds and
+The names and flags of the native libraries are declared here only; ``ftmanip.native.libraries`` finds and
 checks the built files.
 """
 
@@ -37,9 +37,9 @@ SOURCE_PATTERNS = ("fmus/*/*.py", "fmus/*/readme.md", "fmus/*/*_ref.csv", "fmus/
 
 
 def _toolchain():
-    """ftmanip.toolchain (standard library only), loaded by its path: the package's dependencies
+    """ftmanip.native.toolchain (standard library only), loaded by its path: the package's dependencies
     need not be installed while it builds."""
-    spec = importlib.util.spec_from_file_location("ftmanip_toolchain", PKG / "toolchain.py")
+    spec = importlib.util.spec_from_file_location("ftmanip_toolchain", PKG / "native" / "toolchain.py")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
@@ -128,7 +128,7 @@ def use_compiler(compiler) -> None:
 
 class BuildNative(build_ext):
     """The extensions are plain shared libraries (no Python module init), named without the ABI tag
-    (``fmi2_status_shim.so``) so that FMUs and ``ftmanip.native`` find them by a fixed name; their
+    (``fmi2_status_shim.so``) so that FMUs and ``ftmanip.native.libraries`` find them by a fixed name; their
     source digests go into ``ftmanip/native.json``."""
 
     def get_ext_filename(self, fullname):

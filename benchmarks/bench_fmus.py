@@ -6,7 +6,7 @@ Per step the closed-loop-relevant calls are made, as a Gauss-Seidel master does 
   plant:       setReal(u[1..3]); doStep; getReal(x[1..3])
   controller:  setReal(x, xd, vd, ad: 12 inputs); getReal(u[1..3]); doStep
   trajectory:  doStep; getReal(xd, vd, ad: 9 outputs)
-with the corrected scenario's parameters (ftmanip.systems.SYSTEMS["Manipulator_corrected"].parameters()) and inputs
+with the corrected scenario's parameters (ftmanip.systems.catalogue.SYSTEMS["Manipulator_corrected"].parameters()) and inputs
 taken from a closed loop (plant near the reference). "doStep" is the doStep call alone, "step" the
 whole sequence. Median over the repeats of the mean over ``--steps`` steps. Prints a Markdown table.
 """
@@ -23,10 +23,10 @@ from pathlib import Path
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
-from ftmanip.build import build_fmus, fmu_path
-from ftmanip.scenarios import CORRECTED
-from ftmanip.systems import SYSTEMS
-from ftmanip.trajectory import Trajectory
+from ftmanip.build.project import build_fmus, fmu_path
+from ftmanip.systems.scenarios import CORRECTED
+from ftmanip.systems.catalogue import SYSTEMS
+from ftmanip.models.trajectory import Trajectory
 
 X = [f"x[{j}]" for j in (1, 2, 3)]
 U = [f"u[{j}]" for j in (1, 2, 3)]

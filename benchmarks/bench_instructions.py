@@ -7,7 +7,7 @@ Each side runs twice under callgrind, to --from and to --to seconds of the corre
 the difference of the two totals over the steps between them is the cost per step without
 start-up.  Needs valgrind; takes about a minute.  ``--before DIR`` adds our master as another
 checkout has it (e.g. ``git worktree add ../before <commit>``, its FMUs built there with
-``python -m ftmanip.cli build``), run from DIR's sources on DIR's SSP in the same run.
+``python -m ftmanip.cli.main build``), run from DIR's sources on DIR's SSP in the same run.
 """
 
 import argparse

@@ -1,7 +1,7 @@
 """Kernel costs behind two design choices (run: python benchmarks/bench_kernels.py).
 
-1. Pure-Python scalar arithmetic against numpy for the 3x3 dynamics (ftmanip.dynamics).
-2. The plant's RK4 sub-step against scipy's solve_ivp over one communication step (ftmanip.plant).
+1. Pure-Python scalar arithmetic against numpy for the 3x3 dynamics (ftmanip.models.dynamics).
+2. The plant's RK4 sub-step against scipy's solve_ivp over one communication step (ftmanip.models.plant).
 3. The plant's right-hand side written out against the same through the model's primitives
    (forward_dynamics and the disturbance); tests/test_plant.py pins the two together.
 """
@@ -11,11 +11,11 @@ import timeit
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from ftmanip.controller import FiniteTimeController
-from ftmanip.dynamics import ManipulatorModel
-from ftmanip.plant import Plant
-from ftmanip.scenarios import CORRECTED
-from ftmanip.trajectory import Trajectory
+from ftmanip.models.finite_time import FiniteTimeController
+from ftmanip.models.dynamics import ManipulatorModel
+from ftmanip.models.plant import Plant
+from ftmanip.systems.scenarios import CORRECTED
+from ftmanip.models.trajectory import Trajectory
 
 
 def best_us(stmt, number):
@@ -52,9 +52,9 @@ def main():
         ctrl.advance(1e-4)
 
     rows = [
-        ("forward dynamics, pure Python (ftmanip.dynamics)", best_us(lambda: m.forward_dynamics(x, v, tau, td), 20000)),
+        ("forward dynamics, pure Python (ftmanip.models.dynamics)", best_us(lambda: m.forward_dynamics(x, v, tau, td), 20000)),
         ("forward dynamics, numpy (array build + solve)", best_us(numpy_forward, 5000)),
-        ("plant step h = 1e-4 s: one RK4 sub-step (ftmanip.plant)", best_us(lambda: plant.step(0.0, 1e-4, tau), 5000)),
+        ("plant step h = 1e-4 s: one RK4 sub-step (ftmanip.models.plant)", best_us(lambda: plant.step(0.0, 1e-4, tau), 5000)),
         ("plant right-hand side, written out (Plant._rhs)", best_us(lambda: rhs(0.3, y0), 20000)),
         ("plant right-hand side, through the model's forward_dynamics", best_us(rhs_via_model, 20000)),
         ("plant step h = 1e-4 s: solve_ivp RK45 rtol 1e-10", best_us(lambda: solve_ivp(rhs, (0.0, 1e-4), plant.y, rtol=1e-10, atol=1e-12), 50)),

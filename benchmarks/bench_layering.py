@@ -12,22 +12,11 @@ count: they run when called, and they tie the modules all the same; ``import a.b
 edge; ``--check`` exits 1 if there is a cycle or an upward import; ``--before`` adds a table of
 both trees side by side (OTHER_SRC before, SRC after).
 
-The layers, lowest first (a module may import its own layer and those below it):
-
-1. ``base``: what any layer needs and that knows no domain (files and atomic writes, validation of
-   numbers, signals, the native libraries, where the checkout is, the recorder, progress lines).
-2. ``laws``: the paper's models and control laws in plain Python, and their parameters: what an FMU
-   runs, with no FMI in them.
-3. ``fmi``: the FMI glue around the laws (slave base, variables, state, the shim's handover).
-4. ``master``: our co-simulation master (loads SSPs, steps FMUs through fmpy); it runs any FMU, so
-   it must not know the laws or the systems above it.
-5. ``systems``: the scenarios and the system descriptions (which FMU, which parameters, which
-   wires, which signals).
-6. ``tooling``: what works on the systems: building and checking FMUs and SSPs, the in-process
-   reference, metrics, sweeps, studies, reports, the cross-check export, plots, other masters.
-7. ``cli``: the command line over the library.
-
-A module not named below is reported as ``unlayered`` (so a new module is placed on purpose).
+The layers are the package's folders, in the order ``ftmanip.LAYERS`` declares (lowest first; a
+module may import its own layer and those below it): each folder's ``__init__`` says what lives
+there.  The package's ``__init__`` counts as ``core``, ``__main__`` as ``cli``.  A module outside
+a layer folder is reported as ``unlayered``.  A tree without ``LAYERS`` (a checkout before the
+layer folders) is read with :data:`FLAT_LAYERS`, the module lists it was laid out by.
 """
 
 from __future__ import annotations
@@ -40,26 +29,51 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 
-# (layer, module patterns relative to the package, "" is the package itself); first match wins
-LAYERS = (
+# the layering of a flat tree (before the layer folders): (layer, module patterns); first match wins
+FLAT_LAYERS = (
     ("base", ("", "files", "validation", "interrupt", "extras", "toolchain", "layout", "results", "progress", "signals", "graph")),
     ("laws", ("parameters", "dynamics", "observers", "controller", "baseline", "adrc", "plant", "trajectory",
               "encoder", "actuator", "laws", "kinds")),
-    # fmi.build / validate / readme build and check FMUs from outside: tooling, not the FMUs' glue
-    ("fmi", ("fmi", "fmi._guard", "fmi.handover", "fmi.interfaces", "fmi.model_description", "fmi.parameters",
+    ("fmi", ("fmi", "fmi._guard", "fmi.handover", "fmi.model_description", "fmi.parameters",
              "fmi.slave", "fmi.spans", "fmi.spec", "fmi.state", "fmi.units", "fmi.variables", "fmi.kinds", "fmi.fmi3",
-             "fmi.model_description3",
-             # the native libraries are checked against the contract the FMI glue keeps
-             "native")),
+             "fmi.model_description3", "native")),
     ("master", ("master", "master.*")),
-    # loop: the in-process run of a system description (the reference, ClosedLoop)
     ("systems", ("scenarios", "systems", "loop")),
     ("tooling", ("fmi.build", "fmi.build3", "fmi.validate", "fmi.readme", "build", "ssp", "reference", "metrics", "sweep",
-                 "sweep.*", "sweepspec", "cluster", "crosscheck", "studies", "report", "tuning", "sensitivity",
+                 "sweep.*", "cluster", "crosscheck", "studies", "report", "tuning", "sensitivity",
                  "comparison", "plot", "export", "external")),
     ("cli", ("cli", "__main__")),
 )
-LEVEL = {name: i for i, (name, _) in enumerate(LAYERS)}
+
+
+def declared_layers(src: Path) -> tuple | None:
+    """``LAYERS`` of the package's ``__init__`` (read from its AST), or None."""
+    for node in ast.parse((src / "__init__.py").read_text()).body:
+        if isinstance(node, ast.Assign) and any(getattr(t, "id", "") == "LAYERS" for t in node.targets):
+            return tuple(ast.literal_eval(node.value))
+    return None
+
+
+class Layering:
+    """The layer of each module of one tree: its folder (``LAYERS``), or a flat tree's patterns."""
+
+    def __init__(self, src: Path):
+        self.folders = declared_layers(src)
+        self.names = self.folders or tuple(n for n, _ in FLAT_LAYERS)
+        self.level = {name: i for i, name in enumerate(self.names)}
+
+    def __call__(self, mod: str) -> str:
+        if self.folders is None:
+            for name, patterns in FLAT_LAYERS:
+                if any(fnmatch(mod, p) for p in patterns):
+                    return name
+            return "unlayered"
+        if mod == "":
+            return self.folders[0]
+        if mod == "__main__":
+            return self.folders[-1]
+        top = mod.split(".")[0]
+        return top if top in self.folders and "." in mod or top in self.folders and mod == top else "unlayered"
 
 
 def modules(src: Path) -> dict[str, Path]:
@@ -73,13 +87,6 @@ def modules(src: Path) -> dict[str, Path]:
             parts.pop()
         out[".".join(parts)] = f
     return out
-
-
-def layer(mod: str) -> str:
-    for name, patterns in LAYERS:
-        if any(fnmatch(mod, p) for p in patterns):
-            return name
-    return "unlayered"
 
 
 def _resolve(name: str, known) -> str | None:
@@ -161,18 +168,29 @@ def cycles(graph: dict[str, set]) -> list[list[str]]:
 
 def analyse(src: Path, package: str | None = None) -> dict:
     package = package or src.name
+    layer = Layering(src)
     mods = modules(src)
     edges = {m: imports(m, f, mods, package) for m, f in mods.items()}
     graph = {m: {t for t, _, _ in e} for m, e in edges.items()}
     eager = {m: {t for t, lazy, _ in e if not lazy} for m, e in edges.items()}
     upward = sorted((m, t, line, lazy) for m, e in edges.items() for t, lazy, line in e
-                    if layer(m) in LEVEL and layer(t) in LEVEL and LEVEL[layer(t)] > LEVEL[layer(m)])
+                    if layer(m) in layer.level and layer(t) in layer.level and layer.level[layer(t)] > layer.level[layer(m)])
     lines = {m: len(f.read_text().splitlines()) for m, f in mods.items()}
     native = {str(f.relative_to(src)): len(f.read_text(errors="replace").splitlines())
               for f in sorted(src.rglob("*")) if f.suffix in (".c", ".h")}
     return {"package": package, "modules": mods, "edges": edges, "graph": graph, "cycles": cycles(graph),
             "eager_cycles": cycles(eager), "upward": upward, "lines": lines, "native": native,
-            "unlayered": sorted(m for m in mods if layer(m) == "unlayered")}
+            "unlayered": sorted(m for m in mods if layer(m) == "unlayered"), "layer": layer,
+            "folders": folders(mods, src)}
+
+
+def folders(mods: dict, src: Path) -> dict:
+    """{package folder (relative, "" the top): number of modules directly in it}."""
+    out = {}
+    for m, f in mods.items():
+        rel = f.parent.relative_to(src).as_posix()
+        out[rel if rel != "." else ""] = out.get(rel if rel != "." else "", 0) + 1
+    return dict(sorted(out.items()))
 
 
 def name(package: str, mod: str) -> str:
@@ -185,7 +203,7 @@ def report(a: dict, graph: bool = False) -> str:
            + (f", {sum(a['native'].values())} of C" if a["native"] else ""), "",
            "| module | layer | lines | imports (internal) |", "|---|---|---|---|"]
     for m in sorted(lines, key=lambda m: (-lines[m], m)):
-        out.append(f"| {name(p, m)} | {layer(m)} | {lines[m]} | {len(a['graph'][m])} |")
+        out.append(f"| {name(p, m)} | {a['layer'](m)} | {lines[m]} | {len(a['graph'][m])} |")
     for f, n in a["native"].items():
         out.append(f"| {f} | (C) | {n} | |")
     files = {**{name(p, m): n for m, n in lines.items()}, **a["native"]}
@@ -200,8 +218,9 @@ def report(a: dict, graph: bool = False) -> str:
     out += [f"  - {' <-> '.join(name(p, m) for m in c)}" for c in a["cycles"]]
     out.append(f"cycles (module-level imports only): {len(a['eager_cycles'])}")
     out += [f"  - {' <-> '.join(name(p, m) for m in c)}" for c in a["eager_cycles"]]
-    out.append(f"upward imports (against the layering {' < '.join(n for n, _ in LAYERS)}): {len(a['upward'])}")
-    out += [f"  - {name(p, m)} ({layer(m)}) -> {name(p, t)} ({layer(t)}), line {line}{' (lazy)' if lazy else ''}"
+    out.append(f"modules per folder: " + ", ".join(f"{d or '(top)'} {n}" for d, n in a["folders"].items()))
+    out.append(f"upward imports (against the layering {' < '.join(a['layer'].names)}): {len(a['upward'])}")
+    out += [f"  - {name(p, m)} ({a['layer'](m)}) -> {name(p, t)} ({a['layer'](t)}), line {line}{' (lazy)' if lazy else ''}"
             for m, t, line, lazy in a["upward"]]
     if a["unlayered"]:
         out.append("unlayered modules: " + ", ".join(name(p, m) for m in a["unlayered"]))
@@ -223,6 +242,7 @@ def totals(a: dict) -> dict:
     big, big_py = max(files, key=files.get), max(lines, key=lines.get)
     return {"modules": len(lines), "lines of Python": sum(lines.values()), "lines of C": sum(a["native"].values()),
             "largest file": f"{big} ({files[big]})", "largest Python module": f"{name(p, big_py)} ({lines[big_py]})",
+            "folders": len(a["folders"]), "most modules in one folder": max(a["folders"].values()),
             "module edges": sum(len(g) for g in a["graph"].values()), "cycles": len(a["cycles"]),
             "modules in cycles": sum(len(c) for c in a["cycles"]), "upward imports": len(a["upward"])}
 

@@ -114,8 +114,8 @@ def main(argv=None) -> int:
     if args.child:
         print(json.dumps(child(*json.loads(args.child))))
         return 0
-    from ftmanip.build import build_all, fmu_path
-    from ftmanip.systems import FMU_NAMES
+    from ftmanip.build.project import build_all, fmu_path
+    from ftmanip.systems.catalogue import FMU_NAMES
 
     names = args.names.split(",") if args.names else [*FMU_NAMES, "ClosedLoop"]
     for _ in build_all():  # the FMUs up to date

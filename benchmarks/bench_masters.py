@@ -22,9 +22,9 @@ RUN = {
     "ftmanip reference (in-process, no FMI)":
         "from ftmanip import reference, scenarios; f = lambda: reference.simulate(scenarios.CORRECTED, stop_time=T, step=H)",
     "ftmanip run, FMI 3.0 editions (ssp/3.0/)": "from ftmanip.master import simulate as f; f(SSP3, stop_time=T, step=H)",
-    "libcosim (libcosimpy, pinned to one CPU)": "from ftmanip.external import run_libcosim as f; f(SSP, stop_time=T, step=H)",
-    "fmpy simulate_ssp": "from ftmanip.external import run_fmpy_ssp as f; f(SSP, stop_time=T, step=H)",
-    "Ecos (ecospy, pinned to one CPU)": "from ftmanip.external import run_ecos as f; f(SSP, stop_time=T, step=H)",
+    "libcosim (libcosimpy, pinned to one CPU)": "from ftmanip.analysis.other_masters import run_libcosim as f; f(SSP, stop_time=T, step=H)",
+    "fmpy simulate_ssp": "from ftmanip.analysis.other_masters import run_fmpy_ssp as f; f(SSP, stop_time=T, step=H)",
+    "Ecos (ecospy, pinned to one CPU)": "from ftmanip.analysis.other_masters import run_ecos as f; f(SSP, stop_time=T, step=H)",
 }
 
 CHILD = """
@@ -58,7 +58,7 @@ def main():
                          "rows), runs interleaved")
     a = ap.parse_args()
     steps = round(a.stop_time / a.step)
-    from ftmanip.build import build_all
+    from ftmanip.build.project import build_all
 
     list(build_all())  # rebuild what is stale (a no-op otherwise)
     masters = list(RUN.items())[:3] if a.only else list(RUN.items())

@@ -16,7 +16,7 @@ import tempfile
 import time
 
 from ftmanip.master import kernel
-from ftmanip.toolchain import find_c_compiler
+from ftmanip.native.toolchain import find_c_compiler
 
 
 def main():

@@ -18,9 +18,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from ftmanip import sweep
-from ftmanip import layout
-from ftmanip.build import build_all
+from ftmanip.analysis import sweep
+from ftmanip.core import layout
+from ftmanip.build.project import build_all
 
 SPEC = """samples = {n}
 seed = 7

@@ -1,4 +1,4 @@
-"""The actuator (ftmanip.actuator, fmus/Actuator): ideal it passes u through bit for bit; its lag is
+"""The actuator (ftmanip.models.actuator, fmus/Actuator): ideal it passes u through bit for bit; its lag is
 the exact zero-order-hold discretisation of T_a x' = u - x and it delivers the lag's exact mean
 over each step; its rate and torque limits hold."""
 
@@ -12,10 +12,10 @@ import numpy as np
 import pytest
 from fmpy import simulate_fmu
 
-from ftmanip import reference
-from ftmanip.actuator import Actuator, ActuatorParams
-from ftmanip.build import fmu_path
-from ftmanip.systems import SYSTEMS, Component, with_params
+from ftmanip.systems import inprocess as reference
+from ftmanip.models.actuator import Actuator, ActuatorParams
+from ftmanip.build.project import fmu_path
+from ftmanip.systems.catalogue import SYSTEMS, Component, with_params
 
 T = 1.0
 
@@ -131,7 +131,7 @@ def test_fmu_step_response_is_exact(built):
 
 def test_actuator_bandwidth_costs_tracking():
     """A slower drive (20 ms) degrades the corrected loop's tracking relative to the 2 ms one."""
-    from ftmanip import metrics
+    from ftmanip.analysis import metrics
 
     base = SYSTEMS["Manipulator_actuator"]
     slow = with_params(base, "actuator", T_a=(20e-3, 20e-3, 20e-3))

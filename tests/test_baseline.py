@@ -6,12 +6,12 @@ import math
 
 import pytest
 
-from ftmanip.baseline import OMEGA_N, ComputedTorqueController, ComputedTorqueParams
-from ftmanip.controller import FiniteTimeController
-from ftmanip.laws import saturate
-from ftmanip.plant import DisturbanceParams, Plant, PlantParams
-from ftmanip.scenarios import CORRECTED, JOINT1_U_LOWER, JOINT1_U_UPPER
-from ftmanip.trajectory import Trajectory
+from ftmanip.models.computed_torque import OMEGA_N, ComputedTorqueController, ComputedTorqueParams
+from ftmanip.models.finite_time import FiniteTimeController
+from ftmanip.models.control import saturate
+from ftmanip.models.plant import DisturbanceParams, Plant, PlantParams
+from ftmanip.systems.scenarios import CORRECTED, JOINT1_U_LOWER, JOINT1_U_UPPER
+from ftmanip.models.trajectory import Trajectory
 
 H = 1e-4
 WN = 20.0  # the textbook's omega_n on every joint: kp = WN^2, kd = 2 WN
@@ -215,7 +215,7 @@ def test_state_restore_is_bit_exact():
 def test_explicit_observer_is_the_same_code_path():
     """discretization='explicit' selects the explicit super-twisting observer, as in
     FiniteTimeController; it tracks too (no disturbance, exact model)."""
-    from ftmanip.observers import SuperTwistingObserver
+    from ftmanip.models.observers import SuperTwistingObserver
 
     ctrl = ComputedTorqueController(ComputedTorqueParams(discretization="explicit"))
     assert type(ctrl.vobs) is SuperTwistingObserver

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from fmpy.util import read_csv
 
-from ftmanip.build import FMU_NAMES, fmu3_path, fmu_path
+from ftmanip.build.project import FMU_NAMES, fmu3_path, fmu_path
 from test_generic_master import require
 
 HOSTS = Path(__file__).resolve().parents[1].parent / "shared" / "hosts" / "bin"

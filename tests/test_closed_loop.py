@@ -4,9 +4,10 @@ does not (E2-E7 evidence)."""
 import numpy as np
 import pytest
 
-from ftmanip import metrics, reference, studies
-from ftmanip.scenarios import CORRECTED, PAPER
-from ftmanip.trajectory import Trajectory
+from ftmanip.analysis import metrics, studies
+from ftmanip.systems import inprocess as reference
+from ftmanip.systems.scenarios import CORRECTED, PAPER
+from ftmanip.models.trajectory import Trajectory
 
 
 @pytest.fixture(scope="module")

@@ -1,10 +1,10 @@
-"""The per-controller comparison table of a sweep (ftmanip.comparison): medians per system, the
+"""The per-controller comparison table of a sweep (ftmanip.analysis.comparison): medians per system, the
 samples that never converge counted, failed samples left out."""
 
 from pathlib import Path
 
-from ftmanip.comparison import table
-from ftmanip.sweep import Spec
+from ftmanip.analysis.comparison import table
+from ftmanip.analysis.sweep import Spec
 
 
 def test_medians_per_system_and_never_converged_counted():

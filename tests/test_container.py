@@ -13,9 +13,9 @@ from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 from fmpy.util import read_csv
 
-from ftmanip import layout
+from ftmanip.core import layout
 from ftmanip.master import simulate
-from ftmanip.systems import SYSTEMS
+from ftmanip.systems.catalogue import SYSTEMS
 from test_generic_master import require
 
 FMU = layout.fmu_dir() / "ClosedLoop.fmu"

@@ -5,12 +5,12 @@ import math
 
 import pytest
 
-from ftmanip.controller import ControllerParams, FiniteTimeController
-from ftmanip.dynamics import ManipulatorParams
-from ftmanip.laws import saturate
-from ftmanip.plant import Plant
-from ftmanip.scenarios import CORRECTED, PAPER
-from ftmanip.trajectory import Trajectory
+from ftmanip.models.finite_time import ControllerParams, FiniteTimeController
+from ftmanip.models.dynamics import ManipulatorParams
+from ftmanip.models.control import saturate
+from ftmanip.models.plant import Plant
+from ftmanip.systems.scenarios import CORRECTED, PAPER
+from ftmanip.models.trajectory import Trajectory
 
 H = 1e-4
 

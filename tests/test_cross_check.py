@@ -22,9 +22,12 @@ from fmpy import read_model_description, simulate_fmu  # noqa: E402
 from fmpy.cross_check.validate_vendor_repo import validate_test_fmu  # noqa: E402
 from fmpy.util import read_csv, read_ref_opt_file  # noqa: E402
 
-from ftmanip import __version__, cli, crosscheck as xc, reference, systems  # noqa: E402
-from ftmanip.build import FMU_NAMES  # noqa: E402
-from ftmanip.fmi import readme as rd  # noqa: E402
+from ftmanip import __version__
+from ftmanip.cli import main as cli
+from ftmanip.build import crosscheck as xc
+from ftmanip.systems import inprocess as reference, catalogue as systems  # noqa: E402
+from ftmanip.build.project import FMU_NAMES  # noqa: E402
+from ftmanip.build import readme as rd  # noqa: E402
 
 NAMES = tuple(xc.EXPERIMENTS)
 WITH_INPUTS = tuple(n for n, e in xc.EXPERIMENTS.items() if e.source is not None)  # recorded inputs
@@ -207,7 +210,7 @@ def test_too_coarse_a_reference_fails():
     """What the old references were: the trajectory sampled 0.32 s apart fails the band check of a
     10 s run (the 0.02 s reference passes, so does 0.16 s: the margin of the chosen sampling)."""
     name = "ReferenceTrajectory"
-    from ftmanip.build import fmu_path
+    from ftmanip.build.project import fmu_path
 
     result = xc.simulate(fmu_path(name), name)
     ref = xc.thin(result, name)
@@ -231,7 +234,7 @@ def test_plant_driven_by_the_recorded_command_follows_the_closed_loop(runs):
 # ============================================================================= committed copies
 @pytest.mark.parametrize("name", NAMES)
 def test_committed_inputs_and_references_are_the_exported_ones(repo, name):
-    """fmus/<Name>/<Name>_ref.csv and _in.csv are current (else: python -m ftmanip.fmi.readme --references)."""
+    """fmus/<Name>/<Name>_ref.csv and _in.csv are current (else: python -m ftmanip.build.readme --references)."""
     d = xc.model_dir(repo, name)
     pairs = [(rd.reference_path(name), d / f"{name}_ref.csv")]
     if (d / f"{name}_in.csv").exists():

@@ -1,5 +1,5 @@
 """The disturbance-rejecting baselines: computed-torque PID with conditional integration
-(ftmanip.baseline) and ADRC with its extended state observer (ftmanip.adrc): what the integral and
+(ftmanip.models.computed_torque) and ADRC with its extended state observer (ftmanip.models.adrc): what the integral and
 the observer reject that the PD does not, the observer's poles, the anti-windup rule, (16), the
 sample protocol, state restore, parameter validation."""
 
@@ -9,13 +9,12 @@ import math
 import numpy as np
 import pytest
 
-from ftmanip.adrc import ADRCController, ADRCParams
-from ftmanip.baseline import (ComputedTorqueController, ComputedTorqueParams, ComputedTorquePIDController,
-                              ComputedTorquePIDParams)
-from ftmanip.observers import LinearExtendedStateObserver
-from ftmanip.plant import DisturbanceParams, Plant, PlantParams
-from ftmanip.scenarios import CORRECTED
-from ftmanip.trajectory import Trajectory
+from ftmanip.models.adrc import ADRCController, ADRCParams
+from ftmanip.models.computed_torque import ComputedTorqueController, ComputedTorqueParams, ComputedTorquePIDController, ComputedTorquePIDParams
+from ftmanip.models.observers import LinearExtendedStateObserver
+from ftmanip.models.plant import DisturbanceParams, Plant, PlantParams
+from ftmanip.systems.scenarios import CORRECTED
+from ftmanip.models.trajectory import Trajectory
 
 H = 1e-3  # the corrected scenario's sample period
 UNLIMITED = dict(u_upper=(1e9,) * 3, u_lower=(1e9,) * 3)

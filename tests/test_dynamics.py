@@ -1,4 +1,4 @@
-"""Tests of ftmanip.dynamics: the P-R-R model of eqs (1)-(6) of Chen et al. (2018).
+"""Tests of ftmanip.models.dynamics: the P-R-R model of eqs (1)-(6) of Chen et al. (2018).
 
 Reference quantities are computed here with numpy, independently of the model's scalar code:
 the mass matrix is re-transcribed from eq (4), the Coriolis/centrifugal vector is derived from
@@ -10,7 +10,7 @@ import math
 import numpy as np
 import pytest
 
-from ftmanip.dynamics import ManipulatorModel, ManipulatorParams
+from ftmanip.models.dynamics import ManipulatorModel, ManipulatorParams
 
 RNG_SEED = 20180725
 

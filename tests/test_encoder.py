@@ -7,8 +7,8 @@ import struct
 
 import pytest
 
-from ftmanip.encoder import MAX_DELAY, Encoder, EncoderParams, quantize, resolution_from_counts
-from ftmanip.parameters import declarations
+from ftmanip.models.encoder import MAX_DELAY, Encoder, EncoderParams, quantize, resolution_from_counts
+from ftmanip.models.parameters import declarations
 
 H = 1e-3
 

@@ -12,7 +12,7 @@ accumulated 0.2499999999999888 < t_switch = 0.25 also moves the controller's swi
 import numpy as np
 import pytest
 
-from ftmanip import external
+from ftmanip.analysis import other_masters as external
 from ftmanip.master import simulate
 
 SSP = "Manipulator_corrected.ssp"

@@ -11,7 +11,7 @@ import sys
 
 import pytest
 
-from ftmanip.build import fmu_path
+from ftmanip.build.project import fmu_path
 
 SEQUENCE = r"""
 import ctypes, json, math, shutil, sys, tempfile

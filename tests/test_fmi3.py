@@ -29,13 +29,13 @@ from fmpy.fmi3 import FMU3Slave
 from fmpy.util import read_csv
 from fmpy.validation import validate_fmu
 
-from ftmanip import reference
-from ftmanip.build import FMU_NAMES, fmu3_path, fmu_path
-from ftmanip.layout import fmu_dir
+from ftmanip.systems import inprocess as reference
+from ftmanip.build.project import FMU_NAMES, fmu3_path, fmu_path
+from ftmanip.core.layout import fmu_dir
 from ftmanip.master import simulate
-from ftmanip.reference import columns
-from ftmanip.scenarios import CORRECTED
-from ftmanip.ssp import ssp3_path, ssp_path, validate_ssp
+from ftmanip.systems.inprocess import columns
+from ftmanip.systems.scenarios import CORRECTED
+from ftmanip.build.ssp import ssp3_path, ssp_path, validate_ssp
 from test_generic_master import REFERENCE_FMUS, require, run_cli
 
 JOINTS = re.compile(r"^(.*)\[([123])\]$")
@@ -381,7 +381,7 @@ def test_fmi3_reference_fmus_through_ftmanip_run(reference3, tmp_path):
 
 def test_replace_takes_either_edition_in_the_cli(built, tmp_path):
     out = tmp_path / "mixed.csv"
-    p = subprocess.run([sys.executable, "-m", "ftmanip.cli", "run", str(ssp3_path("Manipulator_corrected")),
+    p = subprocess.run([sys.executable, "-m", "ftmanip.cli.main", "run", str(ssp3_path("Manipulator_corrected")),
                         "--replace", f"controller={fmu_path('FiniteTimeController')}", "--stop-time", "0.5",
                         "--output", str(out)], capture_output=True, text=True, timeout=300)
     assert p.returncode == 0, p.stderr

@@ -25,14 +25,14 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFr
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
 from fmpy.fmi1 import calloc, free  # noqa: E402
 
-from ftmanip import layout  # noqa: E402
-from ftmanip.build import fmu_path  # noqa: E402
-from ftmanip.controller import ControllerParams, FiniteTimeController as Law  # noqa: E402
-from ftmanip.dynamics import ManipulatorModel  # noqa: E402
-from ftmanip.fmi import readme as rd  # noqa: E402
-from ftmanip.scenarios import CORRECTED  # noqa: E402
-from ftmanip.build import FMU_NAMES  # noqa: E402
-from ftmanip.systems import SYSTEMS  # noqa: E402
+from ftmanip.core import layout  # noqa: E402
+from ftmanip.build.project import fmu_path  # noqa: E402
+from ftmanip.models.finite_time import ControllerParams, FiniteTimeController as Law  # noqa: E402
+from ftmanip.models.dynamics import ManipulatorModel  # noqa: E402
+from ftmanip.build import readme as rd  # noqa: E402
+from ftmanip.systems.scenarios import CORRECTED  # noqa: E402
+from ftmanip.build.project import FMU_NAMES  # noqa: E402
+from ftmanip.systems.catalogue import SYSTEMS  # noqa: E402
 
 PLANT, CTRL, TRAJ = "Manipulator3DOF", "FiniteTimeController", "ReferenceTrajectory"
 CT, ENC, CL = "ComputedTorqueController", "Encoder", "ClosedLoop"
@@ -227,7 +227,7 @@ MISMATCH_SCRIPT = textwrap.dedent("""
     import json, shutil, sys
     from pathlib import Path
     import ftmanip
-    from ftmanip.fmi.build import build_fmu, compute_build_id, default_package_dir
+    from ftmanip.build.fmu import build_fmu, compute_build_id, default_package_dir
     from ftmanip import layout
     tmp = Path(sys.argv[1])
     pkg = tmp / "pkg" / "ftmanip"
@@ -372,7 +372,7 @@ def _torque(t):
 
 def _rhs(model, u):
     """x' = v, M(x) v' = u - B(x)<v,v> - C(x) v^2 - G(x) - tau_d(t, x), tau_d of Section V
-    (the matrices of ftmanip.dynamics, eqs (2)-(4); <v,v> = [v1 v2, v1 v3, v2 v3])."""
+    (the matrices of ftmanip.models.dynamics, eqs (2)-(4); <v,v> = [v1 v2, v1 v3, v2 v3])."""
     def f(t, y):
         x, v = y[:3].tolist(), y[3:].tolist()
         M, B, C, G = model.mass_matrix(x), model.B(x), model.C(x), model.G(x)
@@ -461,8 +461,8 @@ def test_controller_variable_communication_steps(variable_step_run):
 
 
 def _library_loop(steps):
-    from ftmanip.plant import Plant
-    from ftmanip.trajectory import Trajectory
+    from ftmanip.models.plant import Plant
+    from ftmanip.models.trajectory import Trajectory
 
     P, C, T = Plant(CORRECTED.plant), Law(CORRECTED.controller), Trajectory(CORRECTED.trajectory)
     t, rec = 0.0, []
@@ -607,8 +607,8 @@ def test_state_controller_in_closed_loop(make):
 def test_all_fmus_and_two_instances_of_each_are_independent(make):
     """Two plants, two controllers, two trajectories, interleaved call by call with different
     parameters and inputs, each equal to the ftmanip library's result."""
-    from ftmanip.plant import Plant, PlantParams
-    from ftmanip.trajectory import Trajectory, TrajectoryParams
+    from ftmanip.models.plant import Plant, PlantParams
+    from ftmanip.models.trajectory import Trajectory, TrajectoryParams
 
     p = [make(PLANT, "p1"), make(PLANT, "p2")]
     c = [make(CTRL, "c1"), make(CTRL, "c2")]
@@ -733,7 +733,7 @@ def test_readme_variable_table_is_current(built, name):
     committed = rd.committed_table(rd.readme_path(name))
     assert committed is not None, f"{rd.readme_path(name)}: table markers missing"
     assert committed == rd.variable_table(fmu_path(name)), \
-        f"{rd.readme_path(name)} is stale: run python -m ftmanip.fmi.readme"
+        f"{rd.readme_path(name)} is stale: run python -m ftmanip.build.readme"
 
 
 @pytest.mark.parametrize("name", ALL)

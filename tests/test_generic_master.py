@@ -25,7 +25,7 @@ from fmpy import read_model_description
 from fmpy.util import read_csv
 from lxml import etree
 
-from ftmanip.ssp import validate_ssp
+from ftmanip.build.ssp import validate_ssp
 
 REFERENCE_FMUS = Path(__file__).resolve().parents[1].parent / "shared" / "hosts" / "reference-fmus"
 SSV_NS = {"ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues"}
@@ -42,7 +42,7 @@ def require(path: Path) -> Path:
 
 
 def run_cli(*args) -> subprocess.CompletedProcess:
-    p = subprocess.run([sys.executable, "-m", "ftmanip.cli", "run", *map(str, args)],
+    p = subprocess.run([sys.executable, "-m", "ftmanip.cli.main", "run", *map(str, args)],
                        check=False, capture_output=True, text=True, timeout=120)
     assert p.returncode == 0, f"ftmanip run {' '.join(map(str, args))} exited {p.returncode}:\n{p.stderr}"
     return p

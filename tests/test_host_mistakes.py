@@ -10,7 +10,7 @@ import sys
 
 import pytest
 
-from ftmanip.build import fmu_path
+from ftmanip.build.project import fmu_path
 
 PRELUDE = """
 import ctypes, shutil, sys, tempfile
@@ -127,9 +127,9 @@ print("ok")
 def test_a_package_without_its_shim_fails_the_build_in_one_line(tmp_path, monkeypatch):
     """Without the status shim an FMU would lose its documented statuses, silently: the build fails.
     No compiler is involved (CC pointing at one that always fails changes nothing)."""
-    from ftmanip import native
-    from ftmanip import layout
-    from ftmanip.fmi.build import build_fmu
+    from ftmanip.native import libraries as native
+    from ftmanip.core import layout
+    from ftmanip.build.fmu import build_fmu
 
     monkeypatch.setenv("CC", "/bin/false")
     build_fmu(layout.fmu_dir() / "ReferenceTrajectory" / "ReferenceTrajectory.py", tmp_path / "ok")

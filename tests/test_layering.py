@@ -1,6 +1,6 @@
 """The package's shape (benchmarks/bench_layering.py): no import cycle, no import against the
 declared layering (the master knows no law, no system, no tooling; nothing below the tooling
-imports it), every module placed in a layer, and paths from ftmanip.layout only."""
+imports it), every module placed in a layer, and paths from ftmanip.core.layout only."""
 
 from __future__ import annotations
 
@@ -43,8 +43,8 @@ def test_the_analysis_finds_a_lazy_upward_import_and_the_cycle_it_makes(layering
 
 def test_no_module_hands_out_paths_but_layout():
     """No module ``__getattr__`` (a path computed on attribute access) outside ftmanip.fmi's lazy
-    exports, and no module-level path constants in ftmanip.build."""
-    import ftmanip.build as build
+    exports, and no module-level path constants in ftmanip.build.project."""
+    import ftmanip.build.project as build
 
     for name in ("FMU_DIR", "SSP_DIR", "ROOT"):
         assert not hasattr(build, name), name

@@ -9,12 +9,13 @@ import zipfile
 import numpy as np
 import pytest
 
-from ftmanip import metrics, reference
-from ftmanip import layout
+from ftmanip.analysis import metrics
+from ftmanip.systems import inprocess as reference
+from ftmanip.core import layout
 from ftmanip.master import JACOBI, SystemError_, dependency_order, load_ssp, simulate
-from ftmanip.plant import Plant
-from ftmanip.reference import columns
-from ftmanip.scenarios import CORRECTED
+from ftmanip.models.plant import Plant
+from ftmanip.systems.inprocess import columns
+from ftmanip.systems.scenarios import CORRECTED
 
 CORRECTED_SSP = layout.ssp_dir() / "Manipulator_corrected.ssp"
 PAPER_SSP = layout.ssp_dir() / "Manipulator_paper.ssp"

@@ -1,13 +1,14 @@
-"""Signal names and evaluation windows, each declared once: ftmanip.systems.Signals against the
-systems' components and wiring and the reference's columns; ftmanip.metrics.WINDOWS shared by
+"""Signal names and evaluation windows, each declared once: ftmanip.systems.catalogue.Signals against the
+systems' components and wiring and the reference's columns; ftmanip.analysis.metrics.WINDOWS shared by
 ``ftmanip run``'s summary and a sweep's row."""
 
 from __future__ import annotations
 
 import pytest
 
-from ftmanip import metrics, reference
-from ftmanip.systems import SYSTEMS
+from ftmanip.analysis import metrics
+from ftmanip.systems import inprocess as reference
+from ftmanip.systems.catalogue import SYSTEMS
 
 EVERY_LAW = ("x", "v", "tau_d", "xd", "vd", "ad", "u", "tau", "x_hat", "v_hat")
 
@@ -47,7 +48,7 @@ def test_a_system_without_a_role_says_which():
 def test_the_summary_and_a_sweep_row_measure_on_the_same_windows():
     """``ftmanip run``'s summary (metrics.summarize) and a sweep sample's row (the default window)
     read the same errors on the same windows: equal to the last bit."""
-    from ftmanip.sweep import evaluate
+    from ftmanip.analysis.sweep import evaluate
 
     r = reference.simulate(SYSTEMS["Manipulator_corrected"])
     s = metrics.summarize(r)

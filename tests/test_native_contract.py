@@ -11,10 +11,10 @@ from pathlib import Path
 
 import pytest
 
-from ftmanip import layout
-from ftmanip.fmi import build as fmi_build
+from ftmanip.core import layout
+from ftmanip.build import fmu as fmi_build
 from ftmanip.fmi import handover
-from ftmanip.toolchain import find_c_compiler
+from ftmanip.native.toolchain import find_c_compiler
 
 ROOT = Path(__file__).resolve().parents[1]
 FILES = (*fmi_build.SHIM_SOURCES, fmi_build.SHIM_HEADER)
@@ -37,7 +37,7 @@ def test_pythonfmu_is_pinned_to_the_version_the_shim_was_verified_against():
 def test_another_pythonfmu_fails_ftmanip_build_in_one_line(monkeypatch, capsys):
     import pythonfmu
 
-    from ftmanip import cli
+    from ftmanip.cli import main as cli
 
     monkeypatch.setattr(pythonfmu, "__version__", "0.6.9")
     assert cli.main(["build"]) == 1
@@ -130,7 +130,7 @@ def test_a_shim_keeping_another_contract_refuses_the_slave_in_one_line(tmp_path)
 
 
 def test_the_package_records_the_contract_its_native_libraries_were_built_with():
-    from ftmanip import native
+    from ftmanip.native import libraries as native
 
     assert native.contract(native.SHIM) == native.contract(native.KERNEL) == handover.NATIVE_CONTRACT
     assert f"#define FTM_CONTRACT {handover.NATIVE_CONTRACT}\n" in fmi_build.SHIM_HEADER.read_text()
@@ -142,7 +142,7 @@ def test_the_package_records_the_contract_its_native_libraries_were_built_with()
 def test_a_library_built_for_another_contract_is_refused_in_one_line(tmp_path, monkeypatch):
     import json
 
-    from ftmanip import native
+    from ftmanip.native import libraries as native
 
     manifest = json.loads(native.MANIFEST.read_text())
     manifest["libraries"][native.SHIM]["native_contract"] = handover.NATIVE_CONTRACT - 1
@@ -169,7 +169,7 @@ def test_the_contract_passes_public_names_only():
 
 @pytest.mark.parametrize("name", ["Manipulator3DOF"])
 def test_the_built_fmu_keeps_the_contract_of_its_slave(built, name):
-    from ftmanip.build import fmu_path
+    from ftmanip.build.project import fmu_path
 
     r = subprocess.run([sys.executable, "-c", INSTANTIATE, str(fmu_path(name))], capture_output=True, text=True,
                        timeout=300)

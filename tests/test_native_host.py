@@ -13,8 +13,8 @@ import pytest
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
-from ftmanip import layout
-from ftmanip.toolchain import CompilerMissing, find_c_compiler
+from ftmanip.core import layout
+from ftmanip.native.toolchain import CompilerMissing, find_c_compiler
 
 SRC = Path(__file__).with_name("data") / "native_host.c"
 STEPS, H = 50, 0.01

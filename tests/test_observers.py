@@ -5,10 +5,9 @@ import random
 
 import pytest
 
-from ftmanip.dynamics import ManipulatorModel
-from ftmanip.observers import (DisturbanceObserver, ImplicitDisturbanceObserver, ImplicitSuperTwistingObserver,
-                               PaperVelocityObserver, SuperTwistingObserver, implicit_sgn_step, sgn, sig)
-from ftmanip.plant import Plant, PlantParams
+from ftmanip.models.dynamics import ManipulatorModel
+from ftmanip.models.observers import DisturbanceObserver, ImplicitDisturbanceObserver, ImplicitSuperTwistingObserver, PaperVelocityObserver, SuperTwistingObserver, implicit_sgn_step, sgn, sig
+from ftmanip.models.plant import Plant, PlantParams
 
 H = 1e-4
 L = (100.0, 1000.0, 2000.0)

@@ -6,8 +6,8 @@ from __future__ import annotations
 import subprocess
 import sys
 
-from ftmanip.build import fmu_path
-from ftmanip.systems import FMU_NAMES
+from ftmanip.build.project import fmu_path
+from ftmanip.systems.catalogue import FMU_NAMES
 
 NAMES = [*FMU_NAMES, "ClosedLoop"]
 

@@ -1,4 +1,4 @@
-"""Tests of ftmanip.plant: the RK4 zero-order-hold integration of eq (1) with the bounded
+"""Tests of ftmanip.models.plant: the RK4 zero-order-hold integration of eq (1) with the bounded
 disturbance of Section V.
 
 The reference solution is scipy's solve_ivp (DOP853, rtol=1e-10, atol=1e-12) of the same ODE
@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp, trapezoid
 
-from ftmanip.dynamics import ManipulatorModel, ManipulatorParams
-from ftmanip.plant import DisturbanceParams, Plant, PlantParams
+from ftmanip.models.dynamics import ManipulatorModel, ManipulatorParams
+from ftmanip.models.plant import DisturbanceParams, Plant, PlantParams
 
 NO_DIST = DisturbanceParams(dist_offset=0.0, dist_amp=0.0, dist_pos_gain=0.0)
 T_FREE = 5.0

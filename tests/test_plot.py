@@ -1,13 +1,13 @@
-"""Tests of ftmanip.plot: the five PNG figures from a synthetic result (array and CSV)."""
+"""Tests of ftmanip.analysis.plot: the five PNG figures from a synthetic result (array and CSV)."""
 import numpy as np
 import pytest
 
 pytest.importorskip("matplotlib")
 
-from ftmanip.plot import plot_results  # noqa: E402
-from ftmanip.reference import columns  # noqa: E402
-from ftmanip.results import write_csv  # noqa: E402
-from ftmanip.scenarios import CORRECTED  # noqa: E402
+from ftmanip.analysis.plot import plot_results  # noqa: E402
+from ftmanip.systems.inprocess import columns  # noqa: E402
+from ftmanip.core.results import write_csv  # noqa: E402
+from ftmanip.systems.scenarios import CORRECTED  # noqa: E402
 
 COLUMNS = columns(CORRECTED)
 

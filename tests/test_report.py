@@ -1,4 +1,4 @@
-"""The generated parts of the docs (ftmanip.report): every fast table in the docs is what its
+"""The generated parts of the docs (ftmanip.analysis.report): every fast table in the docs is what its
 generator gives now, so a table that drifts from the code fails here; the machinery itself
 detects a stale block, rewrites only the blocks, and refuses unknown ones."""
 
@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from ftmanip import report, studies
+from ftmanip.analysis import report, studies
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -76,7 +76,7 @@ def test_summary_block_is_the_corrected_run():
 
 
 def test_cli_check_exits_1_on_a_stale_block(tree, monkeypatch, capsys):
-    from ftmanip import cli
+    from ftmanip.cli import main as cli
 
     root, doc, fresh = tree
     (root / "fmus").mkdir()

@@ -10,12 +10,13 @@ import math
 import pyarrow.parquet as pq
 import pytest
 
-from ftmanip import ssp, sweep
-from ftmanip import layout
-from ftmanip.plant import Plant, PlantParams
-from ftmanip.scenarios import CORRECTED, ROBUST
-from ftmanip.studies import FRICTION
-from ftmanip.systems import ENCODER, SYSTEMS, Component, with_params, with_sensor
+from ftmanip.build import ssp
+from ftmanip.analysis import sweep
+from ftmanip.core import layout
+from ftmanip.models.plant import Plant, PlantParams
+from ftmanip.systems.scenarios import CORRECTED, ROBUST
+from ftmanip.analysis.studies import FRICTION
+from ftmanip.systems.catalogue import ENCODER, SYSTEMS, Component, with_params, with_sensor
 
 TWO = f"""
 systems = ["{layout.ssp_dir() / 'Manipulator_corrected.ssp'}", "{layout.ssp_dir() / 'Manipulator_baseline.ssp'}"]

@@ -9,10 +9,10 @@ from pathlib import Path
 
 import pytest
 
-from ftmanip import layout
-from ftmanip.build import FMU_NAMES, fmu_path
+from ftmanip.core import layout
+from ftmanip.build.project import FMU_NAMES, fmu_path
 from ftmanip.fmi import _guard
-from ftmanip.fmi.build import build_fmu, compute_build_id, default_package_dir, runtime_closure
+from ftmanip.build.fmu import build_fmu, compute_build_id, default_package_dir, runtime_closure
 
 PKG = default_package_dir()
 RUNTIME = set(_guard.FTMANIP_RUNTIME)

@@ -1,4 +1,4 @@
-"""Global sensitivity analysis (ftmanip.sensitivity) through the sweep's spec, design and rows:
+"""Global sensitivity analysis (ftmanip.analysis.sensitivity) through the sweep's spec, design and rows:
 Sobol indices of the Ishigami function against their known values, a factor that does nothing,
 Morris screening, the spec checks, the tables and the bar charts."""
 
@@ -12,8 +12,8 @@ import pytest
 
 pytest.importorskip("SALib")
 
-from ftmanip import sensitivity, sweep  # noqa: E402
-from ftmanip.sweep import Factor, Spec  # noqa: E402
+from ftmanip.analysis import sensitivity, sweep  # noqa: E402
+from ftmanip.analysis.sweep import Factor, Spec  # noqa: E402
 
 A, B = 7.0, 0.1  # the Ishigami function's usual constants
 # its indices (T. Ishigami, T. Homma 1990; A. Saltelli et al., "Global Sensitivity Analysis: The
@@ -129,7 +129,7 @@ def test_a_design_spec_loads_with_its_own_digest(tmp_path):
 def test_ftmanip_plot_of_a_design_table_draws_the_indices(tmp_path, monkeypatch):
     """A sweep table written with a morris spec (its metadata): plot_sweep, which ``ftmanip plot``
     calls for a Parquet file, adds one bar chart of the indices per system."""
-    from ftmanip.plot import plot_sweep
+    from ftmanip.analysis.plot import plot_sweep
 
     path = tmp_path / "s.toml"
     path.write_text('systems = ["a.ssp", "b.ssp"]\nmethod = "morris"\nsamples = 4\nseed = 2\n'

@@ -1,5 +1,5 @@
 """The SSP sources under ssp/ (current, schema-valid) and the packed archives (validate_ssp clean,
-readable by fmpy, parameters = ftmanip.scenarios), plus validate_ssp on broken variants."""
+readable by fmpy, parameters = ftmanip.systems.scenarios), plus validate_ssp on broken variants."""
 import re
 import zipfile
 from pathlib import Path
@@ -12,10 +12,10 @@ from fmpy import read_model_description  # noqa: E402
 from fmpy.ssp.ssd import read_ssd  # noqa: E402
 from lxml import etree  # noqa: E402
 
-from ftmanip import ssp  # noqa: E402
-from ftmanip import layout  # noqa: E402
-from ftmanip.build import build_all  # noqa: E402
-from ftmanip.systems import FMU_NAMES, SYSTEMS  # noqa: E402
+from ftmanip.build import ssp  # noqa: E402
+from ftmanip.core import layout  # noqa: E402
+from ftmanip.build.project import build_all  # noqa: E402
+from ftmanip.systems.catalogue import FMU_NAMES, SYSTEMS  # noqa: E402
 
 CORRECTED = SYSTEMS["Manipulator_corrected"]
 
@@ -33,7 +33,7 @@ def test_sources_are_current(tmp_path):
     assert written
     for p in written:
         rel = p.relative_to(tmp_path)
-        assert (layout.ssp_dir() / rel).read_bytes() == p.read_bytes(), f"ssp/{rel} is stale: run python -m ftmanip.ssp"
+        assert (layout.ssp_dir() / rel).read_bytes() == p.read_bytes(), f"ssp/{rel} is stale: run python -m ftmanip.build.ssp"
 
 
 SOURCES = sorted(layout.ssp_dir().glob("*/SystemStructure.ssd")) + sorted(layout.ssp_dir().glob("*/resources/*.ssv"))
@@ -55,7 +55,7 @@ def test_system_parameters_cover_every_fmu_parameter(system, archives):
 
 
 def test_every_fmu_is_in_some_system():
-    from ftmanip.build import FMU_NAMES as BUILT
+    from ftmanip.build.project import FMU_NAMES as BUILT
 
     folders = sorted(p.parent.name for p in layout.fmu_dir().glob("*/*.py") if p.stem == p.parent.name)
     assert sorted(BUILT) == folders and set(BUILT) - set(FMU_NAMES) == {"ClosedLoop"}

@@ -2,7 +2,7 @@
 
 import re
 
-from ftmanip import studies
+from ftmanip.analysis import studies
 
 
 def test_energy_study_shows_E1():
@@ -28,7 +28,7 @@ def test_unknown_study_is_refused_naming_the_choices():
 def test_each_ablation_row_undoes_something_of_the_corrected_scenario():
     """A row that sets what the corrected scenario already has would undo nothing (it happened:
     per_joint_bounds=False); each row must change at least one controller parameter."""
-    from ftmanip.scenarios import CORRECTED
+    from ftmanip.systems.scenarios import CORRECTED
 
     c = CORRECTED.controller
     for key, (_, changes) in {**studies.ABLATIONS, **studies.VARIANTS}.items():

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from fmpy.util import read_csv
 
-from ftmanip import layout
+from ftmanip.core import layout
 from test_generic_master import REFERENCE_FMUS, require
 
 CORRECTED = layout.ssp_dir() / "Manipulator_corrected.ssp"
@@ -20,7 +20,7 @@ BASELINE = layout.ssp_dir() / "Manipulator_baseline.ssp"
 
 
 def ftmanip(*args, cwd=None, timeout=300):
-    return subprocess.run([sys.executable, "-m", "ftmanip.cli", *map(str, args)], cwd=cwd, capture_output=True,
+    return subprocess.run([sys.executable, "-m", "ftmanip.cli.main", *map(str, args)], cwd=cwd, capture_output=True,
                           text=True, timeout=timeout)
 
 

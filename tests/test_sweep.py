@@ -16,9 +16,9 @@ from pathlib import Path
 import pyarrow.parquet as pq
 import pytest
 
-from ftmanip import sweep
-from ftmanip.cluster import local_cluster
-from ftmanip import layout
+from ftmanip.analysis import sweep
+from ftmanip.analysis.cluster import local_cluster
+from ftmanip.core import layout
 
 BIN = Path(sys.executable).parent
 SPEC = """
@@ -45,7 +45,7 @@ def write_spec(tmp_path, samples=2, stop=0.3, extra=""):
 
 
 def cli(*args, timeout=600, **kw):
-    return subprocess.run([sys.executable, "-m", "ftmanip.cli", *map(str, args)], capture_output=True, text=True,
+    return subprocess.run([sys.executable, "-m", "ftmanip.cli.main", *map(str, args)], capture_output=True, text=True,
                           timeout=timeout, **kw)
 
 
@@ -95,7 +95,7 @@ def test_local_cluster_sweep_rows_metadata_resume_and_failures(built, tmp_path):
                for x in bad)
     assert all(x["status"] == "ok" and x["tracking_max"] > 0 and x["peak_u[1]"] > 0 for x in good)
     meta = t.schema.metadata
-    assert meta[b"ftmanip.sweep.spec"].decode() == spec.read_text()
+    assert meta[b"ftmanip.analysis.sweep.spec"].decode() == spec.read_text()
     assert all(v for v in json.loads(meta[b"ftmanip.fmu_build_ids"]).values())
     assert out.with_suffix(".csv").read_text().count("\n") == 9
     # the same output again with more draws: the 8 finished rows are kept as they were, 4 added
@@ -117,7 +117,7 @@ def test_output_of_another_sweep_is_refused(built, tmp_path):
 def test_ctrl_c_keeps_the_finished_rows(built, tmp_path):
     spec = write_spec(tmp_path, samples=40, stop=0.5)
     out = tmp_path / "out.parquet"
-    p = subprocess.Popen([sys.executable, "-m", "ftmanip.cli", "sweep", str(spec), "--output", str(out),
+    p = subprocess.Popen([sys.executable, "-m", "ftmanip.cli.main", "sweep", str(spec), "--output", str(out),
                           "--workers", "1"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 120
     line = ""
@@ -173,7 +173,7 @@ def test_a_sample_equals_the_same_run_by_hand(built, tmp_path):
     recomputed from ftmanip.master.simulate."""
     import numpy as np
 
-    from ftmanip import metrics
+    from ftmanip.analysis import metrics
     from ftmanip.master import Override, simulate
 
     spec = sweep.load_spec(write_spec(tmp_path, samples=1))
@@ -234,7 +234,7 @@ def test_a_signal_to_the_process_group_leaves_nothing(built, tmp_path, sig, code
     out = tmp_path / "out.parquet"
     tmp = tmp_path / "tmp"
     tmp.mkdir()
-    p = subprocess.Popen([sys.executable, "-m", "ftmanip.cli", "sweep", str(spec), "--output", str(out),
+    p = subprocess.Popen([sys.executable, "-m", "ftmanip.cli.main", "sweep", str(spec), "--output", str(out),
                           "--workers", "1"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                          env=dict(os.environ, TMPDIR=str(tmp)), start_new_session=True)
     deadline = time.monotonic() + 120
@@ -257,7 +257,7 @@ GOOD = 'stop_time = 0.3\n[[factor]]\nvariable = "plant.dist_amp"\ngrid = [1.0, 2
 def sweep_in_process(tmp_path, monkeypatch, capsys, spec_text, *extra):
     """``ftmanip sweep`` of ``spec_text`` in this process with a private temp folder; (exit code,
     stderr lines)."""
-    from ftmanip import cli
+    from ftmanip.cli import main as cli
 
     (tmp_path / "tmp").mkdir(exist_ok=True)
     monkeypatch.chdir(tmp_path)
@@ -322,7 +322,7 @@ def test_every_bad_spec_is_refused_before_anything_runs(built, tmp_path, monkeyp
 
 
 def test_systems_by_name_or_relative_to_the_spec(built, tmp_path):
-    from ftmanip import ssp as ssp_module
+    from ftmanip.build import ssp as ssp_module
 
     (tmp_path / "sub").mkdir()
     (tmp_path / "sub" / "spec.toml").write_text('systems = ["Manipulator_robust", "../mine.ssp", "local/A.ssp"]\n')
@@ -363,7 +363,7 @@ def _row(i, **kw):
 ])
 def test_a_table_that_does_not_match_is_not_resumed(built, tmp_path, monkeypatch, capsys, case, message):
     """Refused in one line before any sample runs, the table left as it was."""
-    from ftmanip.sweep import storage
+    from ftmanip.analysis.sweep import storage
 
     ssp = "Manipulator_corrected"
     rows = [_row(0), _row(1)]
@@ -425,7 +425,7 @@ def test_a_matching_table_is_resumed_as_it_is(built, tmp_path, monkeypatch, caps
     (["--scheduler", "tls://127.0.0.1:1", "--tls-ca-file", "{t}/spec.toml"], "needs --tls-ca-file and --tls-cert"),
 ])
 def test_outputs_and_options_are_checked_before_the_run(built, tmp_path, monkeypatch, capsys, args, message):
-    from ftmanip import cli
+    from ftmanip.cli import main as cli
 
     shutil.copy(layout.ssp_dir() / "Manipulator_corrected.ssp", tmp_path / "mine.ssp")
     (tmp_path / "out.csv").mkdir()
@@ -476,7 +476,7 @@ def listing(*folders):
 def test_docs_check_writes_nothing(tiny_checkout, monkeypatch, capsys):
     """``ftmanip docs --check`` regenerates the stale blocks, reports them and writes no table,
     figure or Parquet file anywhere in the checkout (nor in the temp folder)."""
-    from ftmanip import cli
+    from ftmanip.cli import main as cli
 
     root = tiny_checkout
     tmp = root.parent / "tmp"
@@ -506,7 +506,7 @@ def test_docs_check_writes_nothing(tiny_checkout, monkeypatch, capsys):
 def test_a_signal_during_docs_leaves_nothing(tiny_checkout, sig, code):
     root = tiny_checkout
     tmp = root.parent / "tmp"
-    p = subprocess.Popen([sys.executable, "-m", "ftmanip.cli", "docs", "--only", "sweep studies/tiny.toml"],
+    p = subprocess.Popen([sys.executable, "-m", "ftmanip.cli.main", "docs", "--only", "sweep studies/tiny.toml"],
                          cwd=root, env=dict(os.environ, FTMANIP_ROOT=str(root), TMPDIR=str(tmp)),
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
     deadline = time.monotonic() + 60
@@ -540,7 +540,7 @@ def test_success_maps_plot_the_varying_factors_of_most_influence(tmp_path):
     two of most influence on the error are."""
     import numpy as np
 
-    from ftmanip.plot import map_axes
+    from ftmanip.analysis.plot import map_axes
 
     rng = np.random.default_rng(0)
     rows = []
@@ -562,7 +562,7 @@ import sys, tempfile
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 import ftmanip
-from ftmanip.cluster import local_cluster
+from ftmanip.analysis.cluster import local_cluster
 from distributed import Client
 path = sys.argv[1]
 md = read_model_description(path)
@@ -573,7 +573,7 @@ assert sys.path[0].startswith(str(d)), sys.path[:2]
 cluster = local_cluster(1, sys.argv[2])
 try:
     with Client(cluster) as c:
-        print(c.submit(lambda: __import__("ftmanip.sweep").sweep.__file__).result() ==
+        print(c.submit(lambda: __import__("ftmanip.analysis.sweep").sweep.__file__).result() ==
               ftmanip.__file__.replace("__init__.py", "sweep/__init__.py"))
 finally:
     cluster.close()
@@ -584,7 +584,7 @@ s.freeInstance()
 def test_local_workers_import_the_clients_ftmanip_after_fmus_were_loaded(built, tmp_path):
     """A process that loaded an FMU (its bundled, runtime-only ftmanip first on sys.path) and then
     starts the local cluster: the spawned workers import the client's ftmanip, sweep included."""
-    from ftmanip.build import fmu_path
+    from ftmanip.build.project import fmu_path
 
     r = subprocess.run([sys.executable, "-c", WORKERS_AFTER_FMUS, str(fmu_path("ReferenceTrajectory")), str(tmp_path)],
                        capture_output=True, text=True, timeout=300)

@@ -1,4 +1,4 @@
-"""The system descriptions (ftmanip.systems): every system's co-simulation of FMUs equals its
+"""The system descriptions (ftmanip.systems.catalogue): every system's co-simulation of FMUs equals its
 in-process reference bit for bit, the encoder is transparent when ideal, and the descriptions
 agree with the FMUs they name."""
 
@@ -8,12 +8,13 @@ import numpy as np
 import pytest
 from fmpy import read_model_description
 
-from ftmanip import reference, ssp
-from ftmanip.build import fmu_path
-from ftmanip.encoder import EncoderParams
+from ftmanip.systems import inprocess as reference
+from ftmanip.build import ssp
+from ftmanip.build.project import fmu_path
+from ftmanip.models.encoder import EncoderParams
 from ftmanip.master import simulate
-from ftmanip.parameters import flatten, unflatten
-from ftmanip.systems import FMU_NAMES, SYSTEMS, Component, get, with_params, with_sensor
+from ftmanip.models.parameters import flatten, unflatten
+from ftmanip.systems.catalogue import FMU_NAMES, SYSTEMS, Component, get, with_params, with_sensor
 
 T = 1.0  # past the start-up switch (0.25 s): both laws and the observers run
 

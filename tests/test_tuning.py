@@ -1,4 +1,4 @@
-"""The one tuning procedure (ftmanip.tuning) on the rows of a tuning sweep: the constraints, the
+"""The one tuning procedure (ftmanip.analysis.tuning) on the rows of a tuning sweep: the constraints, the
 choice per joint group, the gains by the spec's own rule, and the shipped gains checked against it."""
 
 from __future__ import annotations
@@ -7,8 +7,8 @@ import math
 
 import pytest
 
-from ftmanip import sweep, tuning
-from ftmanip.layout import root
+from ftmanip.analysis import sweep, tuning
+from ftmanip.core.layout import root
 
 
 def synthetic_rows(spec, error, sat=lambda w, j: 0.0, tv=lambda w, j: 0.0, failed=lambda w: False):
@@ -77,7 +77,7 @@ def test_no_admissible_candidate_chooses_nothing(pd):
 
 
 def test_the_tv_bound_is_a_full_range_sine_at_tv_hz():
-    from ftmanip.scenarios import CORRECTED
+    from ftmanip.systems.scenarios import CORRECTED
 
     c = CORRECTED.controller
     assert tuning.tv_bound()[0] == 2 * (c.u_upper[0] + c.u_lower[0]) * tuning.TV_HZ
@@ -88,7 +88,7 @@ def test_the_tv_bound_is_a_full_range_sine_at_tv_hz():
 
 
 def test_a_shipped_gain_that_differs_from_the_choice_is_an_error(pd):
-    from ftmanip.baseline import OMEGA_N
+    from ftmanip.models.computed_torque import OMEGA_N
 
     # rows whose choice is the shipped omega_n per group: the check passes; else it names the gain
     best = {1: OMEGA_N[0], 2: OMEGA_N[1], 3: OMEGA_N[2]}
@@ -103,7 +103,7 @@ def test_a_shipped_gain_that_differs_from_the_choice_is_an_error(pd):
 def test_a_tie_goes_to_the_shipped_gains(pd):
     """Objectives within TIE of the best: the shipped omega_n wins (joint 1: 25 rad/s), not the
     slightly better one; outside the tie the better one wins."""
-    from ftmanip.baseline import OMEGA_N
+    from ftmanip.models.computed_torque import OMEGA_N
 
     def error(w, j, gap):
         return 1e-2 * (1.0 - gap * (w == 10.0))

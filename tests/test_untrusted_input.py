@@ -20,12 +20,12 @@ from pathlib import Path
 
 import pytest
 
-from ftmanip import layout
-from ftmanip.systems import FMU_NAMES
-from ftmanip.toolchain import find_c_compiler
+from ftmanip.core import layout
+from ftmanip.systems.catalogue import FMU_NAMES
+from ftmanip.native.toolchain import find_c_compiler
 
 CORRECTED = layout.ssp_dir() / "Manipulator_corrected.ssp"
-FTMANIP = [sys.executable, "-m", "ftmanip.cli"]
+FTMANIP = [sys.executable, "-m", "ftmanip.cli.main"]
 PREVIOUS = "previous results, must survive\n"
 
 
@@ -221,7 +221,7 @@ def test_native_code_is_loaded_from_the_package_only(work):
     r = ftmanip(work, "run", "--output", "new.csv", "--stop-time", "0.05", "--step", "1e-3")
     assert r.returncode == 0 and r.stderr == "", r.stderr
     assert not (work / "PLANTED").exists()
-    code = ("import ftmanip.native as n, ftmanip.master.kernel as k; lib = k.load(); "
+    code = ("import ftmanip.native.libraries as n, ftmanip.master.kernel as k; lib = k.load(); "
             "print(lib._name == str(n.library(n.KERNEL)), str(n.library(n.KERNEL)).startswith(str(n.PACKAGE)))")
     r = subprocess.run([sys.executable, "-c", code], env=env_for(work), capture_output=True, text=True, timeout=60)
     assert r.stdout.split() == ["True", "True"], r.stdout + r.stderr
@@ -232,7 +232,7 @@ def test_a_native_library_built_from_another_source_is_refused_in_one_line(tmp_p
     against the old build; the master then says so once and runs the Python loop."""
     import json
 
-    from ftmanip import native
+    from ftmanip.native import libraries as native
     from ftmanip.master import kernel
 
     manifest = json.loads(native.MANIFEST.read_text())
@@ -251,7 +251,7 @@ def test_a_native_library_built_from_another_source_is_refused_in_one_line(tmp_p
 # --- results are never half written -------------------------------------------------------------
 
 def _cli(work, monkeypatch, *args):
-    from ftmanip import cli
+    from ftmanip.cli import main as cli
 
     monkeypatch.chdir(work)
     monkeypatch.setenv("TMPDIR", str(work / "tmp"))
@@ -388,7 +388,7 @@ def test_signal_within_a_one_chunk_run(work, sig, code, kernel):
 def test_signal_during_the_imports(work, sig, code, after):
     """During the imports (numpy: the parser's; fmpy: the run's), before anything is loaded: one
     line, no traceback.  ``-X importtime`` tells when a module is imported (on stderr)."""
-    p = subprocess.Popen([sys.executable, "-X", "importtime", "-m", "ftmanip.cli", "run", "--output", "out.csv",
+    p = subprocess.Popen([sys.executable, "-X", "importtime", "-m", "ftmanip.cli.main", "run", "--output", "out.csv",
                           "--stop-time", "0.05"], cwd=work, env=env_for(work), stdout=subprocess.PIPE,
                          stderr=subprocess.PIPE, text=True)
     while (line := p.stderr.readline()).rsplit("|", 1)[-1].strip() != after:
@@ -439,7 +439,7 @@ def test_signal_during_export_cross_check_leaves_nothing(work, monkeypatch, caps
     stops at the next step, the export's staging folder and the unpacked FMU go, one line."""
     import fmpy
 
-    from ftmanip import crosscheck as xc
+    from ftmanip.build import crosscheck as xc
 
     monkeypatch.setattr(xc, "EXPERIMENTS", {"ReferenceTrajectory": xc.EXPERIMENTS["ReferenceTrajectory"]})
     real = fmpy.simulate_fmu
@@ -520,7 +520,7 @@ def test_plot_folder_that_is_a_file_fails_before_the_run(work):
 
 
 def test_validate_reports_an_ssp_over_the_size_limit(work, monkeypatch):
-    from ftmanip import ssp
+    from ftmanip.build import ssp
 
     monkeypatch.setattr("ftmanip.master.system.MAX_EXTRACT_BYTES", 1 << 19)
     findings = ssp.validate_ssp(CORRECTED)
@@ -635,7 +635,7 @@ def test_instantiate_refuses_a_wrong_guid_and_model_exchange(built, tmp_path, na
     from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                            fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
 
-    from ftmanip.build import fmu_path
+    from ftmanip.build.project import fmu_path
 
     fmu = fmu_path(name)
     md = read_model_description(str(fmu))

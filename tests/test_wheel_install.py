@@ -62,7 +62,7 @@ def test_the_wheel_is_platform_tagged_and_carries_native_code_and_sources(wheel)
     names = set(zipfile.ZipFile(wheel).namelist())
     assert {"ftmanip/fmi/_shim/fmi2_status_shim.so", "ftmanip/fmi/_shim/shim.h", "ftmanip/fmi/_shim/fmi2_fast_path.c",
             "ftmanip/fmi/_shim/fmi3_front.so", "ftmanip/fmi/_shim/fmi3_front.c",
-            "ftmanip/master/_kernel.so", "ftmanip/native.json", "ftmanip/toolchain.py",
+            "ftmanip/master/_kernel.so", "ftmanip/native.json", "ftmanip/native/toolchain.py",
             "ftmanip/sources/fmus/Manipulator3DOF/Manipulator3DOF.py",
             "ftmanip/sources/ssp/Manipulator_corrected/SystemStructure.ssd"} <= names
     assert not [n for n in names if n.endswith((".fmu", ".ssp"))]  # sources, not builds
@@ -82,7 +82,7 @@ def test_installed_runs_from_an_empty_folder_with_no_compiler_and_equals_the_che
     workspace = [p for p in (home / ".cache" / "ftmanip").iterdir()]
     assert len(workspace) == 1 and (workspace[0].stat().st_mode & 0o777) == 0o700
     assert (workspace[0] / "ssp" / "Manipulator_corrected.ssp").is_file()
-    ref = subprocess.run([sys.executable, "-m", "ftmanip.cli", "run", "--stop-time", "0.5", "--output",
+    ref = subprocess.run([sys.executable, "-m", "ftmanip.cli.main", "run", "--stop-time", "0.5", "--output",
                           str(tmp_path / "checkout.csv")], cwd=ROOT, capture_output=True, text=True, timeout=600)
     assert ref.returncode == 0, ref.stderr
     assert (tmp_path / "empty" / "out.csv").read_bytes() == (tmp_path / "checkout.csv").read_bytes()
@@ -134,7 +134,7 @@ def test_a_missing_extra_or_checkout_is_one_line_naming_it(venv, tmp_path):
 
 
 def test_exported_fmus_run_in_fmusim_like_the_checkouts(venv, tmp_path, built):
-    from ftmanip.build import FMU_NAMES, fmu_path
+    from ftmanip.build.project import FMU_NAMES, fmu_path
 
     home = tmp_path / "home"
     r = ftmanip(venv, home, tmp_path / "a", "export", tmp_path / "out")

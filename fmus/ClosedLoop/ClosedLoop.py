@@ -1,9 +1,9 @@
 """ClosedLoop: the corrected system (plant, finite-time controller, reference trajectory) as one
 FMI 2.0 co-simulation FMU, stepped exactly like ``ftmanip run``: Gauss-Seidel at the system's
 internal step, the controller's command u(t_k) from x(t_k) with no delay.  The models are
-ftmanip.plant, ftmanip.controller and ftmanip.trajectory, wired by the connections of the
-corrected system of ftmanip.systems, stepped by ftmanip.loop (the in-process loop of
-ftmanip.reference); this file declares the interface.
+ftmanip.models.plant, ftmanip.models.finite_time and ftmanip.models.trajectory, wired by the connections of the
+corrected system of ftmanip.systems.catalogue, stepped by ftmanip.systems.loop (the in-process loop of
+ftmanip.systems.inprocess); this file declares the interface.
 
 A host step H runs H / step internal steps (H must be a multiple of ``step``).  Every parameter of
 the three components is a parameter ``component.name`` with the corrected system's value as its
@@ -14,13 +14,13 @@ import dataclasses
 
 from pythonfmu import DefaultExperiment
 
-from ftmanip import kinds
-from ftmanip.fmi.kinds import feedthrough, signal_variables
+from ftmanip.models import kind as kinds
+from ftmanip.fmi.kind_slave import feedthrough, signal_variables
 from ftmanip.fmi.parameters import parameter_variables, unflatten
 from ftmanip.fmi.slave import FtSlave, Var, span
-from ftmanip.loop import Loop
-from ftmanip.systems import SYSTEMS, Component
-from ftmanip.validation import positive, steps_between
+from ftmanip.systems.loop import Loop
+from ftmanip.systems.catalogue import SYSTEMS, Component
+from ftmanip.core.validation import positive, steps_between
 
 _SYSTEM = SYSTEMS["Manipulator_corrected"]
 _KINDS = {c.name: kinds.get(c.fmu) for c in _SYSTEM.components}
@@ -74,7 +74,7 @@ class ClosedLoop(FtSlave):
         self._publish()
 
     def _times(self, k):
-        """(t_k, the time the FMUs of ftmanip run see at t_k: t_{k-1} + h), as ftmanip.reference."""
+        """(t_k, the time the FMUs of ftmanip run see at t_k: t_{k-1} + h), as ftmanip.systems.inprocess."""
         t = self.t0 + k * self.dt
         return t, (t if k == 0 else (self.t0 + (k - 1) * self.dt) + self.dt)
 

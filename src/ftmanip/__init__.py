@@ -6,3 +6,7 @@ Equation numbers in docstrings are the paper's.
 """
 
 __version__ = "0.1.0"
+
+# The layer folders, lowest first: a module may import its own layer and the layers below it
+# (benchmarks/bench_layering.py checks it; the README's layout section is generated from it).
+LAYERS = ("core", "models", "fmi", "native", "master", "systems", "build", "analysis", "cli")

@@ -5,7 +5,7 @@ The slave base and its table helpers::
     from ftmanip.fmi import FtSlave, Var, joints, pairwise, span, JOINT_UNITS, UNITS
 
 Modules: ``slave`` (FtSlave, the life cycle), ``variables`` (table rows), ``units``,
-``parameters`` (parameter rows from ftmanip.parameters), ``spec`` (per-class table view),
+``parameters`` (parameter rows from ftmanip.models.parameters), ``spec`` (per-class table view),
 ``spans`` and ``handover`` (for the status shim's fast path), ``state`` (FMU state as JSON),
 ``model_description``; ``build``, ``validate`` and ``readme`` for building and checking FMUs.
 """
@@ -15,7 +15,7 @@ import importlib
 
 __all__ = ["FtSlave", "Var", "vec", "joints", "pairwise", "span", "check_range", "JOINT_UNITS", "UNITS"]
 
-# name -> submodule. Imported on first use, so that ftmanip.fmi.build / validate / readme do not
+# name -> submodule. Imported on first use, so that ftmanip.build.fmu / validate / readme do not
 # import pythonfmu (which ftmanip.fmi.slave needs) just by being imported.
 _EXPORTS = {"FtSlave": "slave", "Var": "variables", "vec": "variables", "joints": "variables",
             "pairwise": "variables", "span": "variables", "check_range": "variables",

@@ -1,9 +1,9 @@
 # Build-id guard for FMUs that bundle the ftmanip package.
 #
-# This file is self-contained (stdlib only) on purpose: ftmanip.fmi.build pastes its source
+# This file is self-contained (stdlib only) on purpose: ftmanip.build.fmu pastes its source
 # verbatim at the top of every generated slave script, so the guard runs before the slave
 # script imports anything from ftmanip and does not depend on whichever ftmanip copy is loaded.
-# ftmanip.fmi.build imports the same functions to compute the build id at build time.
+# ftmanip.build.fmu imports the same functions to compute the build id at build time.
 import hashlib as _ft_hashlib
 import os as _ft_os
 import sys as _ft_sys
@@ -12,46 +12,43 @@ FTMANIP_BUILD_ID_FILE = "_fmu_build_id.txt"   # written into the bundled package
 FTMANIP_BUILD_ENV = "FTMANIP_FMU_BUILDING"     # set by the builder while pythonfmu imports the script
 
 
-# An FMU bundles the runtime part of ftmanip only: the laws, the FMI runtime and what they import
-# (the import closure of the slave scripts under fmus/, plus this guard, which is pasted into every
-# slave module).  The tooling (master, sweep, report, CLI, build, ...) stays out, so that an edit of
-# it leaves every FMU's build id unchanged.  tests/test_runtime_split.py pins this list to the
-# import closure: a module the FMUs import and the list lacks fails that test, not an FMU.
-FTMANIP_RUNTIME = (
-    "__init__.py", "actuator.py", "adrc.py", "baseline.py", "controller.py", "dynamics.py", "encoder.py",
-    "graph.py", "kinds.py", "laws.py", "loop.py", "observers.py", "parameters.py", "plant.py", "scenarios.py", "signals.py", "systems.py",
-    "trajectory.py",
-    "validation.py",
-    "fmi/__init__.py", "fmi/_guard.py", "fmi/fmi3.py", "fmi/handover.py", "fmi/kinds.py",
-    "fmi/model_description.py",
-    "fmi/parameters.py", "fmi/slave.py", "fmi/spans.py", "fmi/spec.py", "fmi/state.py", "fmi/units.py",
-    "fmi/variables.py",
-)
+# An FMU bundles the runtime part of ftmanip only: the import closure of the slave scripts under
+# fmus/, computed when the FMU is built (ftmanip.build.fmu.runtime_files), plus this guard.  The
+# build id hashes exactly those files; a bundled copy is compared file for file with the imported one.
 
 
 def ftmanip_package_files(pkg_dir):
-    """Paths relative to pkg_dir ('/'-separated, sorted) of the runtime files an FMU bundles."""
-    return sorted(rel for rel in FTMANIP_RUNTIME if _ft_os.path.isfile(_ft_os.path.join(pkg_dir, *rel.split("/"))))
+    """Paths relative to pkg_dir ('/'-separated, sorted) of the Python files of a bundled copy."""
+    out = []
+    for base, dirs, files in _ft_os.walk(pkg_dir):
+        dirs[:] = sorted(d for d in dirs if d != "__pycache__")
+        rel = _ft_os.path.relpath(base, pkg_dir).replace(_ft_os.sep, "/")
+        out += [f if rel == "." else f"{rel}/{f}" for f in files if f.endswith(".py")]
+    return sorted(out)
 
 
-def ftmanip_source_hash(pkg_dir):
-    """sha256 over the bundled files (relative path + bytes)."""
+def ftmanip_source_hash(pkg_dir, files):
+    """sha256 over ``files`` of pkg_dir (relative path + bytes; a missing file counts as missing)."""
     h = _ft_hashlib.sha256()
-    for rel in ftmanip_package_files(pkg_dir):
+    for rel in sorted(files):
         f = _ft_os.path.join(pkg_dir, *rel.split("/"))
         h.update(rel.encode() + b"\0")
-        with open(f, "rb") as fh:
-            h.update(fh.read())
+        if _ft_os.path.isfile(f):
+            with open(f, "rb") as fh:
+                h.update(fh.read())
+        else:
+            h.update(b"\1missing")
         h.update(b"\0")
     return h.hexdigest()[:16]
 
 
-def ftmanip_build_id_of(module):
+def ftmanip_build_id_of(module, files):
     """Build id of an imported ftmanip module: the baked id of a bundled copy, else computed from
-    its source files (cached on the module as __fmu_build_id__)."""
-    bid = getattr(module, "__fmu_build_id__", None)
-    if bid:
-        return bid
+    its copies of ``files`` (the runtime files of the FMU asking; cached on the module per list)."""
+    key = tuple(sorted(files))
+    cached = getattr(module, "__fmu_build_ids__", None)
+    if cached and key in cached:
+        return cached[key]
     f = getattr(module, "__file__", None)
     if not f:
         return "unknown (namespace package)"
@@ -61,9 +58,11 @@ def ftmanip_build_id_of(module):
         with open(idf) as fh:
             bid = fh.read().strip()
     else:
-        bid = f"{getattr(module, '__version__', '?')}+{ftmanip_source_hash(pkg)}"
+        bid = f"{getattr(module, '__version__', '?')}+{ftmanip_source_hash(pkg, key)}"
     try:
-        module.__fmu_build_id__ = bid
+        if cached is None:
+            cached = module.__fmu_build_ids__ = {}
+        cached[key] = bid
     except Exception:  # noqa: BLE001
         pass
     return bid
@@ -102,7 +101,7 @@ def ftmanip_guard(expected, resources_dir):
         except BaseException:
             del _ft_sys.modules["ftmanip"]
             raise
-    found = ftmanip_build_id_of(mod)
+    found = ftmanip_build_id_of(mod, ftmanip_package_files(_ft_os.path.join(resources_dir, "ftmanip")))
     if found != expected:
         raise ImportError(
             f"ftmanip build mismatch: this FMU bundles ftmanip {expected} (in {resources_dir}), "

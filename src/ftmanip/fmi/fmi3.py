@@ -32,7 +32,7 @@ from __future__ import annotations
 
 from typing import Dict, List, Optional, Tuple
 
-from . import state as fmu_state
+from ftmanip.fmi import state as fmu_state
 
 __all__ = ["FMI3_CONTRACT", "Array", "arrays", "instantiate", "Instance", "FMI3_TYPES"]
 
@@ -79,7 +79,7 @@ def _split(name: str) -> Tuple[str, Optional[int]]:
 
 def arrays(spec, kind=None) -> List[Array]:
     """The FMI 3.0 variables of a slave's table.  With the slave's component kind
-    (ftmanip.kinds.Kind, ``KindSlave.KIND``), each signal of size n is an array of dimension n over
+    (ftmanip.models.kind.Kind, ``KindSlave.KIND``), each signal of size n is an array of dimension n over
     the rows the FMI 2.0 edition expands it into (a signal of size 0 a scalar); the other rows (the
     parameters; every row of a slave without a kind) by their names: each run ``name[1] .. name[n]``
     of consecutive rows of one causality, type and variability (a vector parameter, expanded the
@@ -138,14 +138,14 @@ class Instance:
     """An FtSlave behind the FMI 3.0 API (see the module docstring)."""
 
     def __init__(self, cls, instance_name: str, resources: str):
-        from . import handover
+        from ftmanip.fmi import handover
 
         self._cls, self._name, self._resources = cls, instance_name, resources
         self._new()
         handover.take_pending()  # the FMI 2.0 shim's hand-over: nobody else takes it here
 
     def _new(self):
-        from . import handover
+        from ftmanip.fmi import handover
 
         slave = self._cls(instance_name=self._name, resources=self._resources, visible=False)
         handover.take_pending()

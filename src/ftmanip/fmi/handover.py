@@ -6,7 +6,7 @@ after, in the same thread, with :func:`take_pending` (``_shim/fmi2_fast_path.c``
 The native contract, version :data:`NATIVE_CONTRACT`, is everything the shim's C code relies on
 in the Python slave, by public names only.  Change any of it and bump the number here and
 ``FTM_CONTRACT`` in ``_shim/shim.h``: the build compiles this number into the shim and stops if the
-two differ; ``ftmanip.native`` refuses a library built for another number; the shim refuses a slave
+two differ; ``ftmanip.native.libraries`` refuses a library built for another number; the shim refuses a slave
 stating another (fmi2Instantiate returns NULL, one line logged with fmi2Error).
 
 1. ``ftmanip.fmi.handover.take_pending()`` returns the slave just created in this thread (once);

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from xml.etree.ElementTree import Element, SubElement
 
-from .units import UNITS
+from ftmanip.fmi.units import UNITS
 
 __all__ = ["from_table"]
 

@@ -1,10 +1,10 @@
-"""FMI parameter variables from the parameter declarations of ftmanip.parameters: each slave
+"""FMI parameter variables from the parameter declarations of ftmanip.models.parameters: each slave
 script lists ``*parameter_variables(ParamsClass)`` instead of writing the parameters again."""
 
 from __future__ import annotations
 
-from ..parameters import declarations, unflatten
-from .slave import Var
+from ftmanip.models.parameters import declarations, unflatten
+from ftmanip.fmi.slave import Var
 
 __all__ = ["parameter_variables", "unflatten"]
 

@@ -22,7 +22,7 @@ Status mapping (see docs/notes/fmi-glue.md): pythonfmu 0.7.0 itself can only ret
 fmi2Discard (do_step returned False) or fmi2Fatal (any Python exception, after which the C++
 wrapper has already released the Python instance). This base therefore never lets an
 exception escape; it logs failures with the wanted status (error/discard) and returns False
-from do_step. The status shim that ftmanip.fmi.build puts in front of the pythonfmu binary turns
+from do_step. The status shim that ftmanip.build.fmu puts in front of the pythonfmu binary turns
 the logged status into the function's return value (fmi2Error, fmi2Warning, ...).
 
 The rest of the glue is in the sibling modules: the table rows (variables), units, the per-class
@@ -43,13 +43,13 @@ from pythonfmu import Fmi2Slave
 from pythonfmu import Boolean as _PBoolean, Integer as _PInteger, Real as _PReal, String as _PString
 from pythonfmu.enums import Fmi2Status
 
-from . import handover, model_description, spans
-from . import state as fmu_state
-from .spans import LAZY as _SPAN_LAZY, REAL as _SPAN_REAL, REFRESHED as _SPAN_REFRESHED
-from .spans import SETTABLE as _SPAN_SETTABLE
-from .spec import Spec
-from .units import JOINT_UNITS, UNITS
-from .variables import Var, check_range, joints, pairwise, span, vec
+from ftmanip.fmi import handover, model_description, spans
+from ftmanip.fmi import state as fmu_state
+from ftmanip.fmi.spans import LAZY as _SPAN_LAZY, REAL as _SPAN_REAL, REFRESHED as _SPAN_REFRESHED
+from ftmanip.fmi.spans import SETTABLE as _SPAN_SETTABLE
+from ftmanip.fmi.spec import Spec
+from ftmanip.fmi.units import JOINT_UNITS, UNITS
+from ftmanip.fmi.variables import Var, check_range, joints, pairwise, span, vec
 
 __all__ = ["FtSlave", "Var", "vec", "joints", "pairwise", "span", "check_range", "JOINT_UNITS", "UNITS",
            "Fmi2Status"]
@@ -461,7 +461,7 @@ class FtSlave(Fmi2Slave):
     def to_xml(self, model_options: Dict[str, str] = dict()) -> Element:
         """Complete modelDescription: units, min/max, causality/variability/initial from the table,
         ModelStructure with Outputs / InitialUnknowns and dependencies, DefaultExperiment.
-        (pythonfmu's FmuBuilder writes what this returns; ftmanip.fmi.build adds the FMU options.)"""
+        (pythonfmu's FmuBuilder writes what this returns; ftmanip.build.fmu adds the FMU options.)"""
         return model_description.from_table(super().to_xml(model_options), self._spec)
 
 

@@ -6,8 +6,8 @@ from operator import itemgetter
 from types import SimpleNamespace
 from typing import Any, Dict, List, Sequence
 
-from . import spans
-from .variables import TYPES, Var
+from ftmanip.fmi import spans
+from ftmanip.fmi.variables import TYPES, Var
 
 __all__ = ["Spec"]
 

@@ -32,5 +32,5 @@ UNITS: Dict[str, Dict[str, int]] = {
 }
 
 # units of the three joints, by quantity: declared with the parameters (one place)
-from ..parameters import JOINT_UNITS  # noqa: E402
+from ftmanip.models.parameters import JOINT_UNITS  # noqa: E402
 

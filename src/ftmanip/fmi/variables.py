@@ -5,7 +5,7 @@ import math
 from dataclasses import dataclass
 from typing import Any, Dict, List, Optional, Sequence
 
-from .units import JOINT_UNITS
+from ftmanip.fmi.units import JOINT_UNITS
 
 __all__ = ["Var", "vec", "joints", "pairwise", "span", "check_range", "TYPES", "CAUSALITIES"]
 

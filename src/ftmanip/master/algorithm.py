@@ -24,9 +24,9 @@ from fmpy.fmi1 import calloc, free
 from fmpy.fmi2 import (FMU2Slave, fmi2Boolean, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Integer, fmi2Real)
 
-from .. import graph
-from . import kernel
-from .system import Component, System
+from ftmanip.core import graph
+from ftmanip.master import kernel
+from ftmanip.master.system import Component, System
 
 _memmove = ctypes.memmove
 _NO_STOP = ctypes.c_int(0)  # never set
@@ -387,7 +387,7 @@ class _InputGroup:
 
 def dependency_order(system: System) -> list[str]:
     """Components ordered so that every direct-feedthrough input's source comes first (Kahn's
-    algorithm, stable in SSD order: ftmanip.graph).  Raises ValueError on an algebraic loop."""
+    algorithm, stable in SSD order: ftmanip.core.graph).  Raises ValueError on an algebraic loop."""
     names = list(system.components)
     edges = []
     for c in system.connections:
@@ -480,7 +480,7 @@ class FixedStepAlgorithm:
         """Points k_begin .. k_end - 1 at t = t0 + k h, each followed by step(t, h): every
         ``every``-th point (k % every == 0) makes all outputs consistent and is recorded by
         ``observer`` (an OutputRecorder), the others only the connected ones.  ``stop``, a
-        ctypes.c_int (ftmanip.interrupt.Deferred.flag), is read before every point: set, the
+        ctypes.c_int (ftmanip.core.interrupt.Deferred.flag), is read before every point: set, the
         run ends there.  Returns the first point not run (k_end if all ran).  FMUError as from
         the FMI calls."""
         if k_end <= k_begin:

@@ -1,5 +1,5 @@
 """The master's inner loop in C (_kernel.c), compiled by the build backend into the package
-(``ftmanip.native``).  ``load()`` returns None (and the master runs the same program in Python)
+(``ftmanip.native.libraries``).  ``load()`` returns None (and the master runs the same program in Python)
 if the library is not there (not Linux, a broken install) or FTMANIP_MASTER_KERNEL=0."""
 
 from __future__ import annotations
@@ -8,7 +8,7 @@ import ctypes
 import os
 import warnings
 
-from .. import native
+from ftmanip.native import libraries as native
 
 ENV_SWITCH = "FTMANIP_MASTER_KERNEL"
 
@@ -43,7 +43,7 @@ def _dlopen(path) -> ctypes.PyDLL:
 def load():
     """The loaded kernel (ctypes.PyDLL: the GIL stays held, so Python FMUs need not take it), or
     None, with a warning naming the reason once per process unless FTMANIP_MASTER_KERNEL=0.  The
-    library is the package's own (``ftmanip.native.KERNEL``); there is no other location."""
+    library is the package's own (``ftmanip.native.libraries.KERNEL``); there is no other location."""
     global _lib, _tried, reason
     if _tried:
         return _lib

@@ -16,8 +16,8 @@ from pathlib import Path
 
 from fmpy import extract, read_model_description
 
-from ..validation import number, quoted
-from .system import Component, SystemError_, feedthrough_of, variables_of
+from ftmanip.core.validation import number, quoted
+from ftmanip.master.system import Component, SystemError_, feedthrough_of, variables_of
 
 
 @dataclass(frozen=True)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import ctypes
 
-from ..results import Recorder
+from ftmanip.core.results import Recorder
 
 
 class OutputRecorder:

@@ -5,12 +5,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..interrupt import Deferred, name as signal_name
-from ..progress import Progress
-from ..validation import check_recording, positive, sampling
-from .algorithm import GAUSS_SEIDEL, FixedStepAlgorithm, FMUError, dependency_order, slave_for
-from .recorder import OutputRecorder
-from .system import load_ssp
+from ftmanip.core.interrupt import Deferred, name as signal_name
+from ftmanip.core.progress import Progress
+from ftmanip.core.validation import check_recording, positive, sampling
+from ftmanip.master.algorithm import GAUSS_SEIDEL, FixedStepAlgorithm, FMUError, dependency_order, slave_for
+from ftmanip.master.recorder import OutputRecorder
+from ftmanip.master.system import load_ssp
 
 
 _CHUNK = 1000  # points between progress updates (signals are checked at every point)
@@ -36,10 +36,10 @@ def simulate(ssp, stop_time=None, step=None, output_interval=None, algorithm=GAU
     """Co-simulate ``ssp``; returns a structured array (``time`` + ``component.variable``).
 
     stop_time and step default to the SSP's DefaultExperiment and OSP FixedStepAlgorithm step;
-    output_interval to 1 ms (ftmanip.validation.sampling).  Raises SystemError_ for a bad SSP,
+    output_interval to 1 ms (ftmanip.core.validation.sampling).  Raises SystemError_ for a bad SSP,
     ValueError for bad options or a run over the size limits, RunStopped on an FMU error or a
     stopping signal (SIGINT, SIGTERM, SIGHUP; with the results so far).  Signals only set a flag
-    while the FMUs are loaded, instantiated and stepped (ftmanip.interrupt).
+    while the FMUs are loaded, instantiated and stepped (ftmanip.core.interrupt).
 
     Before it runs, the loaded system can be changed (ftmanip.master.overrides): ``replace``
     {component: FMU path}, ``overrides`` (Override list, applied in order after the SSP's
@@ -68,12 +68,12 @@ def run_system(system, stop_time=None, step=None, output_interval=None, algorith
                provenance=None, signals=None):
     """:func:`simulate` of a loaded system (``load_ssp``), which the changes edit in place: pass
     ``system.copy()`` to keep the loaded one (a sweep worker loads once and runs many).
-    ``signals``: the ftmanip.interrupt.Deferred in effect (default: one for this run)."""
+    ``signals``: the ftmanip.core.interrupt.Deferred in effect (default: one for this run)."""
     if signals is None:
         with Deferred() as signals:
             return run_system(system, stop_time, step, output_interval, algorithm, progress, logging_on, replace,
                               overrides, no_feedthrough, warn, provenance, signals)
-    from . import overrides as edits
+    from ftmanip.master import overrides as edits
 
     ssp = system.path
     slaves = {}
@@ -154,7 +154,7 @@ def _warn(line: str):
 def describe(ssp, replace=None, overrides=(), no_feedthrough=()) -> str:
     """The system of ``ssp`` after the same changes :func:`simulate` takes, as Markdown tables
     (ftmanip.master.overrides.describe), with the warnings first."""
-    from . import overrides as edits
+    from ftmanip.master import overrides as edits
 
     system = load_ssp(ssp)
     try:
@@ -165,6 +165,6 @@ def describe(ssp, replace=None, overrides=(), no_feedthrough=()) -> str:
 
 
 def default_ssp() -> Path:
-    from ..layout import ssp_dir
+    from ftmanip.core.layout import ssp_dir
 
     return ssp_dir() / "Manipulator_corrected.ssp"

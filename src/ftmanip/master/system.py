@@ -22,7 +22,7 @@ from fmpy import extract, read_model_description
 from fmpy.ssp.ssd import ns, read_ssd
 from lxml import etree
 
-from ..validation import number, quoted
+from ftmanip.core.validation import number, quoted
 
 
 class SystemError_(Exception):

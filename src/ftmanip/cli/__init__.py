@@ -1,0 +1,1 @@
+"""The command line over the library (``ftmanip``).  May import every layer."""

@@ -1,0 +1,278 @@
+"""The baseline: computed-torque (inverse-dynamics) PD control with the same observer, (7), (16).
+
+The textbook law the paper's introduction sets the sliding-mode controller against, with exactly
+the interface of :class:`ftmanip.models.finite_time.FiniteTimeController` (u from x, x_d, v_d, a_d; joint
+positions only), the same saturation (7), the same velocity observer (the super-twisting
+observer of the corrected scenario, same classes, same discretisation, same bounds and initial
+estimates) and the same start-up hold (16), so that a comparison isolates the control law.
+
+Design (M. W. Spong, S. Hutchinson, M. Vidyasagar, "Robot Modeling and Control", Wiley 2006,
+ch. 8 "Multivariable Control"; B. Siciliano, L. Sciavicco, L. Villani, G. Oriolo, "Robotics:
+Modelling, Planning and Control", Springer 2009, sec. 8.5.2 "Inverse Dynamics Control"): with the
+model (1) without tau_d,
+
+    a   = a_d + K_D (v_d - v_hat) + K_P (x_d - x)
+    tau = M(x) a + B(x) <v_hat, v_hat> + C(x) v_hat^2 + G(x)      (inverse dynamics, (1), tau_d = 0)
+    u   = sat(tau)                                                  (7)
+
+With an exact model, v_hat = v and no saturation the loop is linear and decoupled,
+e'' + K_D e' + K_P e = M^-1 tau_d per joint (e = x_d - x): the disturbance is not rejected, a
+quasi-static tau_d leaves e = M^-1 tau_d / K_P.  That is the point of the baseline: it has no
+disturbance observer and no robustifying term, only the model and a PD.
+
+Gains, the textbook rule: K_P = diag(omega_n^2), K_D = diag(2 zeta omega_n), critically damped
+(zeta = 1: the fastest error decay without overshoot, e(t) = e0 (1 + omega_n t) exp(-omega_n t)
+from rest), with omega_n per joint group chosen by the tuning procedure every controller shares
+(ftmanip.analysis.tuning, ``studies/tuning_pd.toml``, docs/robustness.md): omega_n = 25 rad/s on joint 1,
+300 rad/s on joints 2 and 3 (:data:`OMEGA_N`).
+
+* Joint 1 is bound by the actuator limits (7): its feedforward alone needs 3 kg (64 + 9.81)
+  m/s^2 = 221.4 N of the 224 N at every peak of a_d1 (scenarios.JOINT1_U_UPPER), so after the
+  start-up (the error left at t_switch is 2 m) the saturated loop must catch a reference that asks
+  nearly all its acceleration: from 30 rad/s on it never acquires (it stays saturated, about 2 m
+  off), and 25 rad/s is the best that does.
+* Joints 2 and 3 need only 7.5 and 2.4 N.m of their 80/60 N.m: the disturbance's error
+  M^-1 tau_d / K_P falls as 1 / omega_n^2 until, at 400 rad/s (omega_n h = 0.4 at the 1 kHz
+  sample rate), the quantized encoder's noise makes the command chatter beyond the tuning's
+  bound; 300 rad/s is the best admissible.
+* The textbook's single omega_n = 20 rad/s on every joint (:data:`OMEGA_N_TEXTBOOK`, the gains
+  this baseline had before the tuning) leaves 0.2 and 0.8 rad on joints 2 and 3.
+
+Start-up hold (16): kept, with the corrected scenario's values (t_switch = 0.25 s, the same
+hold_kp, hold_kd): before t_switch both controllers apply the same c_tau that holds the arm at
+x(0) while the velocity observer converges from v_hat(0) = [5, -6, -3]; the baseline needs v_hat
+as much as (12) does, and without the hold it would act on the observer's start-up transient.
+So both laws take over at the same time from the same state and the comparison isolates the law.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ftmanip.models import control as laws
+from ftmanip.models.finite_time import DISCRETIZATIONS
+from ftmanip.models.dynamics import ManipulatorModel, ManipulatorParams
+from ftmanip.models.parameters import Parameters, nested, param
+
+# the corrected scenario's joint 1 limits (scenarios.JOINT1_U_UPPER / _LOWER, E3), repeated rather
+# than imported so that scenarios.py may import this module (tests/test_baseline.py checks them)
+_JOINT1_U_UPPER = 224.0
+_JOINT1_U_LOWER = 163.0
+
+_POSITIVE = dict(min=0.0, min_open=True)
+
+OMEGA_N = (25.0, 300.0, 300.0)  # rad/s, natural frequency of the error dynamics per joint (tuned: module docstring)
+OMEGA_N_TEXTBOOK = 20.0  # rad/s, the textbook's single value (module docstring)
+ZETA = 1.0      # critical damping
+
+
+@dataclass(frozen=True)
+class ComputedTorqueParams(Parameters):
+    """Parameters; defaults: the internal model, observer, saturation and start-up hold of the
+    corrected scenario's :class:`~ftmanip.models.finite_time.ControllerParams`, and the gains
+    kp = omega_n^2, kd = 2 zeta omega_n with the tuned omega_n = (25, 300, 300) rad/s, zeta = 1 (module
+    docstring)."""
+
+    # internal model (the plant's, eq (4))
+    model: ManipulatorParams = nested(ManipulatorParams, "internal model: ")
+    # PD gains of the error dynamics e'' + kd e' + kp e = 0
+    kp: tuple = param(tuple(w * w for w in OMEGA_N), quantity="1/s2", **_POSITIVE,
+                      description="position gain K_P = omega_n^2 of the computed-torque law")
+    kd: tuple = param(tuple(2.0 * ZETA * w for w in OMEGA_N), quantity="1/s", **_POSITIVE,
+                      description="velocity gain K_D = 2 zeta omega_n of the computed-torque law")
+    # velocity observer: the super-twisting observer (Davila, Fridman, Levant 2005), as FiniteTimeController's
+    sto_L: tuple = param((100.0, 1000.0, 2000.0), quantity="acceleration", **_POSITIVE,
+                         description="super-twisting bound L")
+    second_order_observers: bool = param(True, description="the super-twisting velocity extrapolated with the known "
+                                                           "command change (as the finite-time controller's)")
+    discretization: str = param("implicit", choices=DISCRETIZATIONS,
+                                description="discretisation of the super-twisting observer: explicit or implicit Euler (E4)")
+    x_hat0: tuple = param((0.0, 0.0, 0.0), quantity="position", description="initial position estimate",
+                          eq="Section V")
+    v_hat0: tuple = param((5.0, -6.0, -3.0), quantity="velocity", description="initial velocity estimate",
+                          eq="Section V")
+    # start-up hold (16), the corrected scenario's values
+    t_switch: float = laws.switch_time(0.25, "computed torque")
+    hold_kp: tuple = laws.hold_stiffness()
+    hold_kd: tuple = laws.hold_damping()
+    # saturation (7), the corrected scenario's limits (E3)
+    u_upper: tuple = laws.upper_limit((_JOINT1_U_UPPER, 80.0, 80.0))
+    u_lower: tuple = laws.lower_limit((_JOINT1_U_LOWER, 60.0, 60.0))
+
+    @property
+    def manipulator(self) -> ManipulatorParams:
+        return self.model
+
+
+class ComputedTorqueController(laws.ObserverEstimates):
+    """Computed-torque PD law with the velocity observer.  Outputs after :meth:`output`: ``u``,
+    ``tau``, ``x_hat``, ``v_hat`` (lists of 3).
+
+    The protocol of :class:`~ftmanip.models.finite_time.FiniteTimeController`: :meth:`output` at t_k
+    from x(t_k) and the reference at t_k returns u_k (direct feedthrough) and does not change the
+    state (it may be called again at the same sample); :meth:`advance` commits the sample and
+    moves the observer to t_k + h with u_k held.
+    """
+
+    def __init__(self, params: ComputedTorqueParams | None = None):
+        self.params = params or ComputedTorqueParams()
+        self.model = ManipulatorModel(self.params.manipulator)  # E1: corrected C[3,2]
+        self.reset()
+
+    # --- state ----------------------------------------------------------------------------
+    def reset(self):
+        p = self.params
+        self.vobs = laws.velocity_observer(p)
+        self.x_hold = [0.0, 0.0, 0.0]   # position held by c_tau of (16)
+        self.started = False
+        self._cache = None
+        self.u = [0.0] * 3
+        self.tau = [0.0] * 3
+
+    def get_state(self) -> dict:
+        """Every evolving state, JSON-serialisable (floats round-trip exactly through repr)."""
+        return {"x_hold": list(self.x_hold), "started": self.started, "vobs": self.vobs.get_state()}
+
+    def set_state(self, state: dict):
+        self.x_hold = [float(v) for v in state["x_hold"]]
+        self.started = bool(state["started"])
+        self.vobs.set_state(state["vobs"])
+        self._cache = None
+
+    # --- the sample ---------------------------------------------------------------------------
+    def output(self, t, x, xd, vd, ad):
+        """u_k = sat(tau_k) at t_k from x(t_k) and the reference at t_k.
+
+        v_hat_k: the observer corrected with x(t_k) (as FiniteTimeController).  Before t_switch
+        tau_k = c_tau of (16) = hold_kp (x(0) - x) - hold_kd v_hat + G; after it the
+        computed-torque law tau_k = M(x) a + B<v_hat, v_hat> + C v_hat^2 + G with
+        a = a_d + kd (v_d - v_hat) + kp (x_d - x), i.e. ``model.inverse_dynamics(x, v_hat, a)``
+        (tau_d = 0), evaluated through ``model.at`` like FiniteTimeController.  u_k: (7).
+        """
+        P = self.params
+        model = self.model
+        if not self.started:
+            self.x_hold = list(x)  # committed by advance(): output() may be called again at t_0
+        self.vobs.correct(x)
+        vh = self.vobs.v_hat
+
+        _, (m22, m23, m33), p, _, (h2, h3) = model.at(x[2], vh[1], vh[2])
+        p11, p22, p23, p33 = p
+        if laws.holding(t, P.t_switch):  # (16)
+            tau = laws.hold_torque(self.x_hold, x, vh, P.hold_kp, P.hold_kd, model.weight)
+        else:                      # computed torque: inverse dynamics (1) at (x, v_hat, a), tau_d = 0
+            a0, a1, a2 = self.acceleration(x, xd, vd, ad, vh)
+            tau = [model.m11 * a0 + model.weight, (m22 * a1 + m23 * a2) + h2, (m23 * a1 + m33 * a2) + h3]
+        u = laws.saturate(tau, P.u_upper, P.u_lower)              # (7)
+        # the observer's known acceleration: f(x, v_hat) + M^-1 u (Remark 1), as FiniteTimeController
+        f = [-p11 * model.weight, -(p22 * h2 + p23 * h3), -(p23 * h2 + p33 * h3)]
+        pu = [p11 * u[0], p22 * u[1] + p23 * u[2], p23 * u[1] + p33 * u[2]]
+        self.u, self.tau = u, tau
+        self._cache = (list(x), f, pu)
+        return u
+
+    def acceleration(self, x, xd, vd, ad, vh):
+        """The outer loop of the computed-torque law: a = a_d + K_D (v_d - v_hat) + K_P (x_d - x)."""
+        kp, kd = self.params.kp, self.params.kd
+        return (ad[0] + kd[0] * (vd[0] - vh[0]) + kp[0] * (xd[0] - x[0]),
+                ad[1] + kd[1] * (vd[1] - vh[1]) + kp[1] * (xd[1] - x[1]),
+                ad[2] + kd[2] * (vd[2] - vh[2]) + kp[2] * (xd[2] - x[2]))
+
+    def advance(self, h, t=None):
+        """Commit the sample t_k and move the observer to t_k + h with u_k held."""
+        x, f, pu = self._cache
+        self.vobs.predict(h, x, f, pu, self.model)
+        self.started = True
+        self._cache = None
+
+
+# --- computed-torque PID ----------------------------------------------------------------------
+OMEGA_PID = (5.0, 150.0, 150.0)  # rad/s, the triple pole per joint (tuned: ComputedTorquePIDController)
+
+
+@dataclass(frozen=True)
+class ComputedTorquePIDParams(ComputedTorqueParams):
+    """Parameters of :class:`ComputedTorquePIDController`: those of :class:`ComputedTorqueParams`
+    (the same model, observer, hold (16) and saturation (7)) and the integral gain; defaults: the
+    three poles of the error dynamics at -omega with the tuned omega = (5, 150, 150) rad/s."""
+
+    kp: tuple = param(tuple(3.0 * w * w for w in OMEGA_PID), quantity="1/s2", **_POSITIVE,
+                      description="position gain K_P = 3 omega^2 of the computed-torque PID law")
+    kd: tuple = param(tuple(3.0 * w for w in OMEGA_PID), quantity="1/s", **_POSITIVE,
+                      description="velocity gain K_D = 3 omega of the computed-torque PID law")
+    ki: tuple = param(tuple(w ** 3 for w in OMEGA_PID), unit="1/s3", min=0.0,
+                      description="integral gain K_I = omega^3 of the computed-torque PID law")
+
+
+class ComputedTorquePIDController(ComputedTorqueController):
+    """Computed-torque PID law with the velocity observer and conditional-integration anti-windup.
+
+    The outer loop of :class:`ComputedTorqueController` with an integral of the position error
+    (Siciliano et al. 2009, sec. 8.5.2, who add it against the residual of an inexact model;
+    Spong et al. 2006, sec. 8.3)::
+
+        xi' = x_d - x                                    (from t_switch of (16) on, xi(t_switch) = 0)
+        a   = a_d + K_D (v_d - v_hat) + K_P (x_d - x) + K_I xi
+        tau = M(x) a + B(x) <v_hat, v_hat> + C(x) v_hat^2 + G(x),   u = sat(tau)   (7)
+
+    With an exact model and v_hat = v the error obeys e''' + K_D e'' + K_P e' + K_I e = M^-1 tau_d'
+    per joint: a constant tau_d (the offset of the disturbance 1 + sin t) leaves no steady error.
+    Gains: the three poles at -omega, (s + omega)^3, i.e. K_P = 3 omega^2, K_D = 3 omega,
+    K_I = omega^3, with omega per joint group chosen by the tuning procedure every controller shares
+    (ftmanip.analysis.tuning, ``studies/tuning_pid.toml``, docs/robustness.md; :data:`OMEGA_PID`): 5 rad/s
+    on joint 1 (the integral's extra phase lag leaves joint 1 stuck at its limits (7) after the
+    switch (16) from 15 rad/s on; of the slower ones 5 rad/s has the smallest error at the heavier
+    design point), 150 rad/s on joints 2 and 3 (from 200 rad/s on the quantized encoder makes the
+    command chatter beyond the tuning's bound).
+
+    Anti-windup: conditional integration (clamping; K. J. Astrom, T. Hagglund, "Advanced PID
+    Control", ISA 2006, sec. 3.5): at a sample where (7) is active on joint j (u_j != tau_j) and
+    the error would push tau_j further beyond the limit (e_j (tau_j - u_j) > 0), xi_j is not
+    integrated.  Chosen over back-calculation because it adds no parameter (back-calculation needs
+    a tracking time constant, one more free gain per joint for the common tuning procedure) and
+    because the limits of (7) are hit at the switch (16), where the acquisition of the trajectory
+    saturates joint 1 for a fraction of a second: clamping keeps xi from charging during exactly
+    that time and releases it as soon as the joint leaves the limit.  The integral is a forward
+    Euler sum over the controller's samples, xi_{k+1} = xi_k + h e_k.
+    """
+
+    def __init__(self, params: ComputedTorquePIDParams | None = None):
+        super().__init__(params or ComputedTorquePIDParams())
+
+    def reset(self):
+        super().reset()
+        self.xi = [0.0, 0.0, 0.0]
+        self._pending = None
+
+    def get_state(self) -> dict:
+        return {**super().get_state(), "xi": list(self.xi)}
+
+    def set_state(self, state: dict):
+        super().set_state(state)
+        self.xi = [float(v) for v in state["xi"]]
+        self._pending = None
+
+    def acceleration(self, x, xd, vd, ad, vh):
+        a = super().acceleration(x, xd, vd, ad, vh)
+        ki, xi = self.params.ki, self.xi
+        return a[0] + ki[0] * xi[0], a[1] + ki[1] * xi[1], a[2] + ki[2] * xi[2]
+
+    def output(self, t, x, xd, vd, ad):
+        """u_k as :meth:`ComputedTorqueController.output`, with K_I xi_k in a; records which
+        joints integrate over the coming step (conditional integration)."""
+        u = super().output(t, x, xd, vd, ad)
+        if laws.holding(t, self.params.t_switch):
+            self._pending = None
+        else:
+            tau = self.tau
+            e = [xd[j] - x[j] for j in range(3)]
+            self._pending = [0.0 if u[j] != tau[j] and e[j] * (tau[j] - u[j]) > 0.0 else e[j] for j in range(3)]
+        return u
+
+    def advance(self, h, t=None):
+        """Commit the sample: the observer as the PD's, xi_{k+1} = xi_k + h e_k where allowed."""
+        e = self._pending
+        super().advance(h)
+        if e is not None:
+            self.xi = [self.xi[j] + h * e[j] for j in range(3)]
+        self._pending = None
