@@ -15,7 +15,7 @@ from fmpy import simulate_fmu
 from ftmanip.systems import inprocess as reference
 from ftmanip.models.actuator import Actuator, ActuatorParams
 from ftmanip.build.project import fmu_path
-from ftmanip.systems.catalogue import SYSTEMS, Component, with_params
+from ftmanip.systems.catalogue import SYSTEMS, ComponentDescription, with_params
 
 T = 1.0
 
@@ -138,4 +138,4 @@ def test_actuator_bandwidth_costs_tracking():
     e_fast = max(metrics.summarize(reference.simulate(base)).tracking_max)
     e_slow = max(metrics.summarize(reference.simulate(slow)).tracking_max)
     assert e_slow > 2 * e_fast
-    assert isinstance(base.component("actuator"), Component)
+    assert isinstance(base.component("actuator"), ComponentDescription)

@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from ftmanip.models.adrc import ADRCController, ADRCParams
-from ftmanip.models.computed_torque import ComputedTorqueController, ComputedTorqueParams, ComputedTorquePIDController, ComputedTorquePIDParams
+from ftmanip.models.computed_torque import ComputedTorqueController, ComputedTorqueParams
+from ftmanip.models.computed_torque_pid import ComputedTorquePIDController, ComputedTorquePIDParams
 from ftmanip.models.observers import LinearExtendedStateObserver
 from ftmanip.models.plant import DisturbanceParams, Plant, PlantParams
 from ftmanip.systems.scenarios import CORRECTED

@@ -16,7 +16,8 @@ from ftmanip.core import layout
 from ftmanip.models.plant import Plant, PlantParams
 from ftmanip.systems.scenarios import CORRECTED, ROBUST
 from ftmanip.analysis.studies import FRICTION
-from ftmanip.systems.catalogue import ENCODER, SYSTEMS, Component, with_params, with_sensor
+from ftmanip.models.encoder import ENCODER
+from ftmanip.systems.catalogue import QUANTIZING_ENCODER, SYSTEMS, ComponentDescription, with_params, with_sensor
 
 TWO = f"""
 systems = ["{layout.ssp_dir() / 'Manipulator_corrected.ssp'}", "{layout.ssp_dir() / 'Manipulator_baseline.ssp'}"]
@@ -117,7 +118,7 @@ def test_robust_systems_validate(built):
 
 def test_with_sensor_keeps_a_changed_plant():
     heavier = with_params(SYSTEMS["Manipulator_corrected"], "plant", manipulator={"m1": 1.1})
-    both = with_sensor(heavier, Component("encoder", "Encoder", ENCODER))
+    both = with_sensor(heavier, ComponentDescription("encoder", ENCODER, QUANTIZING_ENCODER))
     assert both.component("plant").params.manipulator.m1 == 1.1
     assert both.component("encoder").params == ENCODER
 

@@ -14,7 +14,8 @@ from ftmanip.build.project import fmu_path
 from ftmanip.models.encoder import EncoderParams
 from ftmanip.master import simulate
 from ftmanip.models.parameters import flatten, unflatten
-from ftmanip.systems.catalogue import FMU_NAMES, SYSTEMS, Component, get, with_params, with_sensor
+from ftmanip.models.encoder import ENCODER
+from ftmanip.systems.catalogue import FMU_NAMES, SYSTEMS, ComponentDescription, get, with_params, with_sensor
 
 T = 1.0  # past the start-up switch (0.25 s): both laws and the observers run
 
@@ -46,7 +47,7 @@ def test_jacobi_cosimulation_equals_jacobi_reference_through_a_third_component(b
 def test_ideal_encoder_is_transparent():
     """An encoder with zero resolution, noise and delay changes nothing, bit for bit."""
     corrected = SYSTEMS["Manipulator_corrected"]
-    with_ideal = with_sensor(corrected, Component("encoder", "Encoder", EncoderParams()))
+    with_ideal = with_sensor(corrected, ComponentDescription("encoder", ENCODER, EncoderParams()))
     a, b = reference.simulate(corrected, stop_time=T), reference.simulate(with_ideal, stop_time=T)
     for c in a.dtype.names:
         assert np.array_equal(a[c], b[c]), c

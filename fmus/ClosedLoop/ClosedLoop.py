@@ -2,7 +2,8 @@
 FMI 2.0 co-simulation FMU, stepped exactly like ``ftmanip run``: Gauss-Seidel at the system's
 internal step, the controller's command u(t_k) from x(t_k) with no delay.  The models are
 ftmanip.models.plant, ftmanip.models.finite_time and ftmanip.models.trajectory, wired by the connections of the
-corrected system of ftmanip.systems.catalogue, stepped by ftmanip.systems.loop (the in-process loop of
+corrected system (ftmanip.systems.description.closed_loop of ftmanip.systems.scenarios.CORRECTED, the
+system Manipulator_corrected of ftmanip.systems.catalogue), stepped by ftmanip.systems.loop (the in-process loop of
 ftmanip.systems.inprocess); this file declares the interface.
 
 A host step H runs H / step internal steps (H must be a multiple of ``step``).  Every parameter of
@@ -14,16 +15,16 @@ import dataclasses
 
 from pythonfmu import DefaultExperiment
 
-from ftmanip.models import kind as kinds
 from ftmanip.fmi.kind_slave import feedthrough, signal_variables
 from ftmanip.fmi.parameters import parameter_variables, unflatten
 from ftmanip.fmi.slave import FtSlave, Var, span
 from ftmanip.systems.loop import Loop
-from ftmanip.systems.catalogue import SYSTEMS, Component
+from ftmanip.systems.description import ComponentDescription, closed_loop
+from ftmanip.systems.scenarios import CORRECTED
 from ftmanip.core.validation import positive, steps_between
 
-_SYSTEM = SYSTEMS["Manipulator_corrected"]
-_KINDS = {c.name: kinds.get(c.fmu) for c in _SYSTEM.components}
+_SYSTEM = closed_loop(CORRECTED)
+_KINDS = {c.name: c.kind for c in _SYSTEM.components}
 _LOOP = Loop(_SYSTEM)
 _ORDER = _LOOP.order  # plant, trajectory, controller: the outputs in stepping order
 _INPUTS = [(n, s) for n, k in _KINDS.items() for s in k.inputs if (n, s.name) in _LOOP.fixed]  # the open ones
@@ -61,7 +62,7 @@ class ClosedLoop(FtSlave):
 
     def setup(self):
         get = self.get
-        comps = tuple(Component(c.name, c.fmu, unflatten(type(c.params), lambda n, c=c: get(f"{c.name}.{n}")))
+        comps = tuple(ComponentDescription(c.name, c.kind, unflatten(type(c.params), lambda n, c=c: get(f"{c.name}.{n}")))
                       for c in _SYSTEM.components)
         self.loop = Loop(dataclasses.replace(_SYSTEM, components=comps))
         self.dt = positive("step", get("step"))

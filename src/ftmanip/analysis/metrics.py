@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ftmanip.core.results import vector
-from ftmanip.systems.catalogue import SIGNALS
+from ftmanip.systems.signals import SIGNALS
 
 # thresholds for the paper's Ta, Tc, Ttol (same as the targets of the corrected scenario)
 THRESHOLDS = {"Ta": 1.0, "Tc": 0.5, "Ttol": 1e-2}

@@ -39,7 +39,7 @@ import numpy as np
 
 from ftmanip.core.validation import sampling
 from ftmanip.core.results import Recorder
-from ftmanip.systems.catalogue import SIGNALS
+from ftmanip.systems.signals import SIGNALS
 
 
 def _import(module: str, pip: str):

@@ -15,7 +15,7 @@ from matplotlib.figure import Figure
 
 from ftmanip.core.files import atomic_path
 from ftmanip.core.results import read_csv, vector
-from ftmanip.systems.catalogue import SIGNALS as S
+from ftmanip.systems.signals import SIGNALS as S
 
 DPI = 120
 FIGSIZE = (10, 7)

@@ -118,10 +118,17 @@ def generate(name: str, root: Path, check: bool = False) -> str:
     raise ValueError(f"generated block {name!r}: unknown kind {kind!r} (allowed: study, summary, sweep, tuning, bench, crosscheck, fmus, external)")
 
 
+# what an FMU's outputs are, in a few words, where its signal names do not say it (the README's table)
+SUMMARIES = {
+    "Encoder": "quantized, noisy, delayed",
+    "Actuator": "lag T_a, rate and torque limits; tau_lag the lag's state",
+}
+
+
 def fmu_table() -> str:
-    """The README's table of the FMUs: each kind's signals and readme facts (ftmanip.models.kind), then
-    ClosedLoop."""
-    from ftmanip.models.kind import KINDS
+    """The README's table of the FMUs: each kind's signals (ftmanip.models.registry) and
+    :data:`SUMMARIES`, then ClosedLoop."""
+    from ftmanip.models.registry import KINDS
     from ftmanip.core.layout import FMI3_DIR
     from ftmanip.systems.catalogue import FMU_NAMES
 
@@ -134,7 +141,7 @@ def fmu_table() -> str:
     rows = ["| FMU | inputs | outputs | editions | readme |", "|---|---|---|---|---|"]
     for name in FMU_NAMES:
         k = KINDS[name]
-        outs = names(k.outputs) + (f" ({k.summary})" if k.summary else "")
+        outs = names(k.outputs) + (f" ({SUMMARIES[name]})" if name in SUMMARIES else "")
         rows.append(f"| `{name}` | {names(k.inputs)} | {outs} | {editions(name)} | [fmus/{name}/readme.md](fmus/{name}/readme.md) |")
     rows.append("| `ClosedLoop` (the corrected system in one FMU) | `plant.tau_ext[j]` | every output as "
                 f"`component.variable[j]` | {editions('ClosedLoop')} | [fmus/ClosedLoop/readme.md](fmus/ClosedLoop/readme.md) |")

@@ -18,7 +18,7 @@ from ftmanip.systems import inprocess as reference
 from ftmanip.analysis.metrics import WINDOWS
 from ftmanip.core.results import vector
 from ftmanip.systems.scenarios import CORRECTED, PAPER, Scenario
-from ftmanip.systems.catalogue import SIGNALS as S
+from ftmanip.systems.signals import SIGNALS as S
 
 # the windows as the tables' headers name them (ftmanip.analysis.metrics.WINDOWS)
 _TRACKING, _VELOCITY, _DISTURBANCE = (f"t >= {t:g}" for t in (WINDOWS.tracking, WINDOWS.velocity, WINDOWS.disturbance))
@@ -300,11 +300,12 @@ CONTROLLERS = (("finite-time (corrected)", "Manipulator_corrected"), ("computed-
 def controller_cases():
     """(case, systems): the same plant, reference and disturbance under each of
     :data:`CONTROLLERS`, nominal and under robustness factors."""
-    from ftmanip.systems.catalogue import ENCODER, SYSTEMS, Component, with_params, with_sensor
+    from ftmanip.models.encoder import ENCODER
+    from ftmanip.systems.catalogue import QUANTIZING_ENCODER, SYSTEMS, ComponentDescription, with_params, with_sensor
 
     systems = [SYSTEMS[name] for _, name in CONTROLLERS]
     heavier = {"manipulator": {f"m{j}": 1.1 for j in (1, 2, 3)}}
-    encoder = Component("encoder", "Encoder", ENCODER)
+    encoder = ComponentDescription("encoder", ENCODER, QUANTIZING_ENCODER)
     return [
         ("nominal", systems),
         ("plant masses +10%", [with_params(s, S.plant, **heavier) for s in systems]),

@@ -154,7 +154,7 @@ def gains(spec, chosen: dict) -> dict:
     """{"controller.name": value} of the choice: each joint's variables from its group's candidate
     (scalar gains from the single group), by the spec's own rule (powers, weights)."""
     from ftmanip.analysis.sweep import samples
-    from ftmanip.systems.catalogue import SIGNALS
+    from ftmanip.systems.signals import SIGNALS
 
     out = {}
     for g, c in chosen.items():

@@ -42,7 +42,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ftmanip.models.kind import CrossCheck as Experiment
+from ftmanip.build import crosscheck_experiments
+from ftmanip.build.crosscheck_experiments import CrossCheck as Experiment
 
 TOOL = "ftmanip"
 FMI_VERSION, FMI_TYPE, PLATFORM = "2.0", "cs", "linux64"
@@ -51,11 +52,10 @@ MAX_FMU_BYTES = 10_000_000
 BAND_POINTS = 1000                # fmpy.cross_check.validate_result resamples the reference on these
 
 def _experiments() -> dict:
-    """{FMU: its cross-check experiment}, declared with its kind (ftmanip.models.kind), in build order."""
-    from ftmanip.models.kind import KINDS, CLOSED_LOOP_CROSSCHECK
+    """{FMU: its cross-check experiment (ftmanip.build.crosscheck_experiments)}, in build order."""
     from ftmanip.systems.catalogue import FMU_NAMES
 
-    return {**{n: KINDS[n].crosscheck for n in FMU_NAMES}, "ClosedLoop": CLOSED_LOOP_CROSSCHECK}
+    return {n: crosscheck_experiments.EXPERIMENTS[n] for n in (*FMU_NAMES, "ClosedLoop")}
 
 
 EXPERIMENTS = _experiments()

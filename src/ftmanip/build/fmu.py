@@ -35,6 +35,7 @@ from typing import Optional, Sequence, Tuple
 from xml.dom.minidom import parseString
 import xml.etree.ElementTree as ET
 
+from ftmanip.core import layout
 from ftmanip.fmi import _guard
 from ftmanip.native import libraries as native
 from ftmanip.core.files import atomic_path

@@ -424,7 +424,7 @@ def cmd_run(a):
         if late.signum is not None:  # after the results were in place: they are complete
             raise CliError(f"interrupted by {signal_name(late.signum)} after {out} was written",
                            exit_code(late.signum))
-    from ftmanip.systems.catalogue import SIGNALS as S
+    from ftmanip.systems.signals import SIGNALS as S
 
     if all(S.has(result, v) for v in (S.x, S.v, S.xd, S.v_hat)):
         _print_summary(result)  # the manipulator's signals are there (not when a component is swapped for another)

@@ -5,7 +5,7 @@ the three joints when it has a quantity), a scalar signal one variable ``x``; th
 follow the signals, from the kind's parameter class.  An FMU script is then::
 
     from ftmanip.fmi.kind_slave import KindSlave
-    from ftmanip.models.kind import ENCODER
+    from ftmanip.models.encoder import ENCODER
 
     class Encoder(KindSlave):
         KIND = ENCODER

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 
 from ftmanip.models.control import saturate
 from ftmanip.models.parameters import Parameters, param
+from ftmanip.models.kind import Dependency, Kind, inp, out
 
 _exp = math.exp
 _INF = math.inf
@@ -121,3 +122,16 @@ class Actuator:
         self.x = [tau[j] if T[j] == 0.0 else self._next(j, c[j], x[j], a[j], h) for j in range(3)]
         self.h_prev = h
         self._c = None
+
+
+ACTUATOR = Kind(
+    "Actuator",
+    "Joint actuator between controller and plant: per joint a first-order lag with time constant T_a "
+    "(exact zero-order-hold discretisation), a rate limit and torque limits; ideal by default",
+    ActuatorParams, Actuator,
+    (inp("u", "force", "commanded force/torque of joint {i}"),
+     out("tau", "force", "force/torque of joint {i} delivered over the step: the lag's mean over it"),
+     out("tau_lag", "force", "the lag's state at t of joint {i}", attr="x")),
+    (Dependency("tau", ("u",), elementwise=True),),
+    (0.0, 10.0, 1e-3)
+)

@@ -47,9 +47,10 @@ from dataclasses import dataclass
 from ftmanip.models import control as laws
 from ftmanip.models.dynamics import ManipulatorModel, ManipulatorParams
 from ftmanip.models.observers import LinearExtendedStateObserver
-from ftmanip.models.parameters import Parameters, nested, param
+from ftmanip.models.parameters import POSITIVE, Parameters, nested, param
+from ftmanip.models.control import controller_kind, controller_outputs
+from ftmanip.models.kind import out
 
-_POSITIVE = dict(min=0.0, min_open=True)
 _JOINT1_U_UPPER = 224.0  # the corrected scenario's limits (E3), as in ftmanip.models.computed_torque
 _JOINT1_U_LOWER = 163.0
 
@@ -63,9 +64,9 @@ class ADRCParams(Parameters):
     and saturation (7), and the tuned bandwidths omega_c = (25, 200, 200) rad/s, omega_o = 5 omega_c."""
 
     model: ManipulatorParams = nested(ManipulatorParams, "internal model: ")
-    omega_c: tuple = param(OMEGA_C, unit="rad/s", **_POSITIVE,
+    omega_c: tuple = param(OMEGA_C, unit="rad/s", **POSITIVE,
                            description="controller bandwidth: K_P = omega_c^2, K_D = 2 omega_c (Gao 2003)")
-    omega_o: tuple = param(tuple(OBSERVER_RATIO * w for w in OMEGA_C), unit="rad/s", **_POSITIVE,
+    omega_o: tuple = param(tuple(OBSERVER_RATIO * w for w in OMEGA_C), unit="rad/s", **POSITIVE,
                            description="observer bandwidth: the extended state observer's poles at -omega_o (Gao 2003)")
     x_hat0: tuple = param((0.0, 0.0, 0.0), quantity="position", description="initial position estimate",
                           eq="Section V")
@@ -150,3 +151,15 @@ class ADRCController(laws.ObserverEstimates):
         self.eso.predict(h, x, f, pu)
         self.started = True
         self._cache = None
+
+
+ADRC_CONTROLLER = controller_kind(
+    "ADRCController",
+    "Active disturbance rejection controller (linear extended state observer, Gao's bandwidth "
+    "parametrisation) on the computed-torque model (a baseline for Chen et al., IEEE Access 2018); "
+    "position feedback only",
+    ADRCParams, ADRCController,
+    (*controller_outputs("command of joint {i} before saturation, M(x) (a - z3) + G(x) or c_tau of (16)"),
+     out("taud_hat", "force", "extended state observer's estimate -M(x) z3 of the torque the model leaves "
+         "out, joint {i}")),
+)

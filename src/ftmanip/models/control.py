@@ -11,6 +11,7 @@ here, so that the names, units, ranges and descriptions are one definition.
 from __future__ import annotations
 
 from ftmanip.models.observers import ImplicitSuperTwistingObserver, PaperVelocityObserver, SuperTwistingObserver
+from ftmanip.models.kind import Kind, dense, inp, out
 from ftmanip.models.parameters import param
 
 __all__ = ["SWITCH_SLACK", "switch_time", "hold_stiffness", "hold_damping", "upper_limit", "lower_limit",
@@ -89,3 +90,32 @@ class ObserverEstimates:
     @property
     def v_hat(self):
         return self.vobs.v_hat
+
+
+# the interface several controllers share: FMUs that replace each other keep its connector names
+CONTROLLER_INPUTS = (
+    inp("x", "position", "measured position of joint {i}"),
+    inp("xd", "position", "reference position of joint {i}"),
+    inp("vd", "velocity", "reference velocity of joint {i}"),
+    inp("ad", "acceleration", "reference acceleration of joint {i}"),
+)
+
+
+def controller_outputs(tau: str, lazy: bool = False) -> tuple:
+    """u (saturated, (7)), tau (``tau`` says what it is before saturation), the velocity
+    observer's x_hat, v_hat; ``lazy``: all but u published only when read."""
+    return (
+        out("u", "force", "saturated command of joint {i}, eq (7), applied from t on"),
+        out("tau", "force", tau, lazy=lazy),
+        out("x_hat", "position", "velocity observer's position estimate, joint {i}", lazy=lazy),
+        out("v_hat", "velocity", "velocity estimate of joint {i}", lazy=lazy),
+    )
+
+
+def controller_kind(name, description, params, model, outputs) -> Kind:
+    """The kind of a controller: :data:`CONTROLLER_INPUTS`, then ``outputs``, each depending on every
+    input; stepped at 0.1 ms by default."""
+    signals = (*CONTROLLER_INPUTS, *outputs)
+    return Kind(name, description, params, model, signals,
+                dense([s.name for s in outputs], [s.name for s in CONTROLLER_INPUTS]),
+                (0.0, 10.0, 1e-4))

@@ -20,6 +20,7 @@ from collections import deque
 from dataclasses import dataclass
 
 from ftmanip.models.parameters import Parameters, param
+from ftmanip.models.kind import Dependency, Kind, inp, out
 
 MAX_DELAY = 10000  # samples: bounds the memory of the delay line (3 floats a sample)
 MAX_SEED = 1e15    # every whole number up to here is exact as a float (an FMI Real)
@@ -240,3 +241,15 @@ class Encoder:
         self._noise = self._draw()
         self.sample += 1
         self._cache = None
+
+
+ENCODER = Kind(
+    "Encoder",
+    "Joint position encoder: quantization per joint, additive Gaussian noise with a seed, "
+    "a delay of whole samples (the sensor of a position-feedback controller)",
+    EncoderParams, Encoder,
+    (inp("x", "position", "true position of joint {i}"),
+     out("y", "position", "measured position of joint {i}")),
+    (Dependency("y", ("x",), elementwise=True),),
+    (0.0, 10.0, 1e-4)
+)

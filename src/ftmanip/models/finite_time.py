@@ -25,7 +25,9 @@ from dataclasses import dataclass
 from ftmanip.models import control as laws
 from ftmanip.models.dynamics import ManipulatorModel, ManipulatorParams
 from ftmanip.models.observers import DisturbanceObserver, ImplicitDisturbanceObserver, implicit_sgn_step, sgn
-from ftmanip.models.parameters import Parameters, nested, param
+from ftmanip.models.parameters import POSITIVE, Parameters, nested, param
+from ftmanip.models.control import controller_kind, controller_outputs
+from ftmanip.models.kind import out
 
 _copysign = math.copysign
 _sqrt = math.sqrt
@@ -34,7 +36,6 @@ VELOCITY_OBSERVERS = ("super-twisting", "paper")
 DISCRETIZATIONS = ("explicit", "implicit")
 
 
-_POSITIVE = dict(min=0.0, min_open=True)
 _UNIT_INTERVAL = dict(min=0.0, max=1.0, min_open=True, max_open=True)
 
 
@@ -54,30 +55,30 @@ class ControllerParams(Parameters):
     model: ManipulatorParams = nested(ManipulatorParams, "internal model: ")
     # sliding surface and control law (11)-(12)
     varpi_x: float = param(0.5, **_UNIT_INTERVAL, description="exponent varpi_x", eq="(11)")
-    epsilon: float = param(5.0, unit="1/s", **_POSITIVE, description="gain epsilon of tau_s", eq="(12)")
-    varsigma: float = param(2.0, **_POSITIVE, description="gain varsigma of tau_s", eq="(12)")
+    epsilon: float = param(5.0, unit="1/s", **POSITIVE, description="gain epsilon of tau_s", eq="(12)")
+    varsigma: float = param(2.0, **POSITIVE, description="gain varsigma of tau_s", eq="(12)")
     # disturbance observer (9)
     c: float = param(0.2, **_UNIT_INTERVAL, description="exponent c", eq="(9), (12)")
-    gamma: float = param(15.0, **_POSITIVE, description="gain gamma", eq="(9)")
-    k: float = param(10.0, unit="1/s", **_POSITIVE, description="gain K = diag(k)", eq="(9)")
-    beta0: float = param(5.0, unit="N", **_POSITIVE, description="bound beta0 >= ||tau_d||", eq="(2)")
-    beta1: float = param(5.0, unit="N/s", **_POSITIVE, description="bound beta1 >= ||d tau_d / dt||", eq="(2)")
+    gamma: float = param(15.0, **POSITIVE, description="gain gamma", eq="(9)")
+    k: float = param(10.0, unit="1/s", **POSITIVE, description="gain K = diag(k)", eq="(9)")
+    beta0: float = param(5.0, unit="N", **POSITIVE, description="bound beta0 >= ||tau_d||", eq="(2)")
+    beta1: float = param(5.0, unit="N/s", **POSITIVE, description="bound beta1 >= ||d tau_d / dt||", eq="(2)")
     # velocity observer (14) / super-twisting
     velocity_observer: str = param("super-twisting", choices=VELOCITY_OBSERVERS,
                                    description="velocity observer: super-twisting (Davila, Fridman, Levant 2005) "
                                                "or (14) as printed (E2)")
-    sigma0: float = param(1.5, **_POSITIVE, description="sigma0", eq="(14)")
-    sigma2: float = param(1.5, **_POSITIVE, description="sigma2", eq="(14)")
-    sigma3: float = param(1.5, **_POSITIVE, description="sigma3", eq="(14)")
+    sigma0: float = param(1.5, **POSITIVE, description="sigma0", eq="(14)")
+    sigma2: float = param(1.5, **POSITIVE, description="sigma2", eq="(14)")
+    sigma3: float = param(1.5, **POSITIVE, description="sigma3", eq="(14)")
     xi: float = param(0.8, **_UNIT_INTERVAL, description="exponent xi", eq="(14)")
-    kappa: float = param(25.0, **_POSITIVE, description="velocity bound kappa >= ||v||", eq="(13)")
-    sto_L: tuple = param((100.0, 1000.0, 2000.0), quantity="acceleration", **_POSITIVE,
+    kappa: float = param(25.0, **POSITIVE, description="velocity bound kappa >= ||v||", eq="(13)")
+    sto_L: tuple = param((100.0, 1000.0, 2000.0), quantity="acceleration", **POSITIVE,
                          description="super-twisting bound L")
     # E4, E5 switches (paper: as printed)
     per_joint_bounds: bool = param(False, description="switching bounds per joint instead of beta0 lambda_max(M^-1) (E4)")
     filtered_tau_s: bool = param(False, description="use the filtered disturbance estimate in tau_s (E4)")
     delta_u_feedback: bool = param(True, description="subtract the previous sample's u - tau as printed (E5)", eq="(12)")
-    filter_time: float = param(0.01, unit="s", **_POSITIVE, description="time constant of the disturbance-estimate filter")
+    filter_time: float = param(0.01, unit="s", **POSITIVE, description="time constant of the disturbance-estimate filter")
     discretization: str = param("implicit", choices=DISCRETIZATIONS,
                                 description="discretisation of the sliding-mode terms: explicit or implicit Euler (E4)")
     hold_midpoint: bool = param(False, description="sample-and-hold compensation: (12) evaluated at the middle of "
@@ -335,3 +336,17 @@ class FiniteTimeController(laws.ObserverEstimates):
         b = b0_ * lam
         k = b + b0_ * dnorm + b1_ * lam
         return (b, b, b), (k, k, k)
+
+
+FINITE_TIME_CONTROLLER = controller_kind(
+    "FiniteTimeController",
+    "Finite-time sliding-mode trajectory tracking controller with finite-time disturbance and "
+    "velocity observers (Chen et al., IEEE Access 2018, eqs (7), (9), (11)-(16)); position feedback only",
+    ControllerParams, FiniteTimeController,
+    # only u is connected; the diagnostics are published when read (recording), not every step
+    (*controller_outputs("command of joint {i} before saturation, (12) or c_tau of (16)", lazy=True),
+     out("taud_hat", "force", "filtered disturbance estimate of joint {i}", lazy=True),
+     out("s", "none", "sliding variable s = w + Phi + tau_s of (11)/(22), joint {i} "
+         "(no unit: as printed it adds w, a velocity, to tau_s, an acceleration)", lazy=True),
+     out("omega", "velocity", "disturbance-observer variable w = z - e_v of (9), joint {i}", lazy=True)),
+)

@@ -20,6 +20,8 @@ import math
 from typing import Any, Callable, Sequence
 
 # units of the three joints (joint 1 prismatic, joints 2-3 revolute), by quantity
+POSITIVE = dict(min=0.0, min_open=True)  # the range of a parameter that must be > 0
+
 JOINT_UNITS = {
     "position": ("m", "rad", "rad"),
     "velocity": ("m/s", "rad/s", "rad/s"),
@@ -147,10 +149,11 @@ def _is_params(x) -> bool:
 
 def _nested_type(f, owner):
     t = f.type
-    if isinstance(t, str):  # from __future__ import annotations: resolve in the owner's module
+    if isinstance(t, str):  # from __future__ import annotations: resolve in the declaring class's module
         import sys
 
-        t = getattr(sys.modules[owner.__module__], t, None)
+        declaring = next((c for c in owner.__mro__ if f.name in vars(c).get("__annotations__", {})), owner)
+        t = getattr(sys.modules[declaring.__module__], t, None)
     return t if _is_params(t) else None
 
 

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 
 from ftmanip.models.dynamics import ManipulatorModel, ManipulatorParams
 from ftmanip.models.parameters import Parameters, param
+from ftmanip.models.kind import Dependency, Kind, inp, out
 
 _sin = math.sin
 _cos = math.cos
@@ -229,3 +230,21 @@ class Plant:
         self.y = y
         self.t = t0 + h
         return y
+
+
+PLANT = Kind(
+    "Manipulator3DOF",
+    "3-DOF P-R-R manipulator (Chen et al., IEEE Access 2018, eqs (1)-(6)) with the disturbance "
+    "tau_d = (dist_offset + dist_amp sin(dist_freq t)) [1,1,1] + dist_pos_gain x + tau_ext",
+    PlantParams, Plant,
+    (inp("u", "force", "joint {i} actuator force/torque (held over the step)"),
+     inp("tau_ext", "force", "extra external disturbance on joint {i}"),
+     out("x", "position", "joint {i} position", attr="y", offset=0),
+     out("v", "velocity", "joint {i} velocity", attr="y", offset=3),
+     out("tau_d", "force", "total disturbance acting on joint {i} (model + tau_ext)", attr="disturbance"),
+     # computed with tau_d only when read (recording), not every step
+     out("energy", unit="J", size=0, description="mechanical energy 0.5 v'M(x)v + (m1+m2+m3) g x1", lazy=True,
+         attr="mechanical_energy")),
+    (Dependency("tau_d", ("tau_ext",), elementwise=True),),
+    (0.0, 10.0, 1e-3)
+)

@@ -9,6 +9,7 @@ import math
 from dataclasses import dataclass
 
 from ftmanip.models.parameters import Parameters, param
+from ftmanip.models.kind import Kind, out
 
 _sin = math.sin
 _cos = math.cos
@@ -80,3 +81,14 @@ class Trajectory:
             vd[j] = A * w * c
             ad[j] = -A * w * w * s
         return xd, vd, ad
+
+
+REFERENCE_TRAJECTORY = Kind(
+    "ReferenceTrajectory",
+    "Sinusoidal joint reference x_d, v_d, a_d (Chen et al., IEEE Access 2018, Section V)",
+    TrajectoryParams, Trajectory,
+    (out("xd", "position", "reference position of joint {i}", attr="y", offset=0),
+     out("vd", "velocity", "reference velocity of joint {i}", attr="y", offset=3),
+     out("ad", "acceleration", "reference acceleration of joint {i}", attr="y", offset=6)),
+    (), (0.0, 10.0, 1e-3)
+)

@@ -5,12 +5,11 @@ dependency order (ftmanip.systems.loop), so that ``ftmanip run`` reproduces it b
 
 from __future__ import annotations
 
-from ftmanip.models import kind as kinds
 from ftmanip.systems import loop
 from ftmanip.core.progress import Progress
 from ftmanip.core.results import Recorder
 from ftmanip.systems.scenarios import Scenario
-from ftmanip.systems.catalogue import SystemDescription, closed_loop
+from ftmanip.systems.description import SystemDescription, closed_loop
 from ftmanip.core.validation import check_recording, positive, sampling
 
 
@@ -30,7 +29,7 @@ def _system(system) -> SystemDescription:
 def signals(system) -> tuple:
     """(component, output) recorded by :func:`simulate` for ``system`` (a SystemDescription or a
     Scenario): every output of every component's kind (ftmanip.models.kind), in component order."""
-    return tuple((c.name, s.name) for c in _system(system).components for s in kinds.get(c.fmu).outputs)
+    return tuple((c.name, s.name) for c in _system(system).components for s in c.kind.outputs)
 
 
 def columns(system) -> tuple:

@@ -18,7 +18,6 @@ from functools import partial
 from operator import itemgetter
 
 from ftmanip.core import graph
-from ftmanip.models import kind as kinds
 from ftmanip.models.dynamics import ManipulatorModel
 
 __all__ = ["Loop", "GAUSS_SEIDEL", "JACOBI"]
@@ -75,7 +74,7 @@ class Loop:
         if algorithm not in (GAUSS_SEIDEL, JACOBI):
             raise ValueError(f"algorithm = {algorithm!r} is not allowed: must be 'gauss-seidel' or 'jacobi'")
         self.system = system
-        self.kinds = {c.name: kinds.get(c.fmu) for c in system.components}
+        self.kinds = {c.name: c.kind for c in system.components}
         self.models = {c.name: _build(self.kinds[c.name], c.params, c32_as_printed) for c in system.components}
         names = [c.name for c in system.components]
         # (dst, input) -> [(src, output, element or None) per element]
@@ -235,6 +234,6 @@ def columns(system) -> tuple:
     """``component.output[j]`` of every output of every component of ``system``, in order."""
     out = []
     for c in system.components:
-        for s in kinds.get(c.fmu).outputs:
+        for s in c.kind.outputs:
             out += [f"{c.name}.{s.name}[{j}]" for j in range(1, s.size + 1)] if s.size else [f"{c.name}.{s.name}"]
     return tuple(out)

@@ -8,7 +8,7 @@ import numpy as np
 from ftmanip.analysis import metrics
 from ftmanip.analysis.metrics import WINDOWS
 from ftmanip.core.results import vector
-from ftmanip.systems.catalogue import SIGNALS
+from ftmanip.systems.signals import SIGNALS
 
 COMMAND_FROM = WINDOWS.command  # s: command statistics after the start-up hold of (16)
 

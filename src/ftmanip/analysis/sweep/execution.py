@@ -10,7 +10,7 @@ import time
 
 from ftmanip.analysis.cluster import cluster
 from ftmanip.core.progress import SampleProgress
-from ftmanip.systems.catalogue import SIGNALS
+from ftmanip.systems.signals import SIGNALS
 from ftmanip.analysis.sweep.evaluation import evaluate
 from ftmanip.analysis.sweep.sampling import samples
 from ftmanip.analysis.sweep.spec import Spec, check_systems, system_name
