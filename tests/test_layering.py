@@ -1,6 +1,7 @@
-"""The package's shape (benchmarks/bench_layering.py): no import cycle, no import against the
-declared layering (the master knows no law, no system, no tooling; nothing below the tooling
-imports it), every module placed in a layer, and paths from ftmanip.core.layout only."""
+"""The package's shape (benchmarks/bench_layering.py): the layers are its folders, in the order of
+``ftmanip.LAYERS``; no import cycle, no import against that order (the master knows no model, no
+system, no tooling; nothing below the tooling imports it), no module outside a layer folder, and
+paths from ftmanip.core.layout only."""
 
 from __future__ import annotations
 
@@ -34,11 +35,35 @@ def test_the_analysis_finds_a_lazy_upward_import_and_the_cycle_it_makes(layering
     pkg = tmp_path / "ftmanip"
     shutil.copytree(SRC, pkg, ignore=shutil.ignore_patterns("__pycache__", "*.so", "sources"))
     with open(pkg / "master" / "algorithm.py", "a") as f:
-        f.write("\n\ndef _later():\n    from ..sweep.execution import sweep  # noqa: F401\n")
+        f.write("\n\ndef _later():\n    from ..analysis.sweep.execution import sweep  # noqa: F401\n")
     a = layering.analyse(pkg)
-    assert ("master.algorithm", "sweep.execution") in [(m, t) for m, t, _, lazy in a["upward"] if lazy]
-    assert any({"master.algorithm", "sweep.execution"} <= set(c) for c in a["cycles"])
+    assert ("master.algorithm", "analysis.sweep.execution") in [(m, t) for m, t, _, lazy in a["upward"] if lazy]
+    assert any({"master.algorithm", "analysis.sweep.execution"} <= set(c) for c in a["cycles"])
     assert a["eager_cycles"] == []  # lazy: no cycle at import time
+
+
+def test_the_layers_are_the_folders(layering, tmp_path):
+    """Every folder of the package is a layer (or lies in one), and a module outside the layer
+    folders, or in a folder the layering does not name, is refused."""
+    import ftmanip
+
+    a = layering.analyse(SRC)
+    assert {d.split("/")[0] for d in a["folders"] if d} == set(ftmanip.LAYERS)
+    pkg = tmp_path / "ftmanip"
+    shutil.copytree(SRC, pkg, ignore=shutil.ignore_patterns("__pycache__", "*.so", "sources"))
+    (pkg / "helpers.py").write_text("X = 1\n")
+    (pkg / "extra").mkdir()
+    (pkg / "extra" / "__init__.py").write_text("")
+    assert layering.analyse(pkg)["unlayered"] == ["extra", "helpers"]
+
+
+def test_a_model_importing_a_system_is_upward(layering, tmp_path):
+    pkg = tmp_path / "ftmanip"
+    shutil.copytree(SRC, pkg, ignore=shutil.ignore_patterns("__pycache__", "*.so", "sources"))
+    with open(pkg / "models" / "plant.py", "a") as f:
+        f.write("\nfrom ftmanip.systems import signals  # noqa: E402,F401\n")
+    a = layering.analyse(pkg)
+    assert [(m, t, lazy) for m, t, _, lazy in a["upward"]] == [("models.plant", "systems.signals", False)]
 
 
 def test_no_module_hands_out_paths_but_layout():
