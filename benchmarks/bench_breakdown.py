@@ -17,7 +17,7 @@ import sys
 
 CHILD = r"""
 import gc, json, sys, time
-from ftmanip import layout
+from ftmanip.core import layout
 from ftmanip.master.algorithm import FixedStepAlgorithm, Slave
 from ftmanip.master.recorder import OutputRecorder
 from ftmanip.master.system import load_ssp
@@ -44,7 +44,7 @@ print(json.dumps(best))
 
 REFERENCE = r"""
 import json, time
-from ftmanip import reference, scenarios
+from ftmanip.systems import inprocess as reference, scenarios
 t0 = time.perf_counter()
 reference.simulate(scenarios.CORRECTED, stop_time=9.0)
 print(json.dumps((time.perf_counter() - t0) / 90000 * 1e6))

@@ -381,7 +381,7 @@ def test_fmi3_reference_fmus_through_ftmanip_run(reference3, tmp_path):
 
 def test_replace_takes_either_edition_in_the_cli(built, tmp_path):
     out = tmp_path / "mixed.csv"
-    p = subprocess.run([sys.executable, "-m", "ftmanip.cli.main", "run", str(ssp3_path("Manipulator_corrected")),
+    p = subprocess.run([sys.executable, "-m", "ftmanip.cli", "run", str(ssp3_path("Manipulator_corrected")),
                         "--replace", f"controller={fmu_path('FiniteTimeController')}", "--stop-time", "0.5",
                         "--output", str(out)], capture_output=True, text=True, timeout=300)
     assert p.returncode == 0, p.stderr

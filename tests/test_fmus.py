@@ -228,11 +228,11 @@ MISMATCH_SCRIPT = textwrap.dedent("""
     from pathlib import Path
     import ftmanip
     from ftmanip.build.fmu import build_fmu, compute_build_id, default_package_dir
-    from ftmanip import layout
+    from ftmanip.core import layout
     tmp = Path(sys.argv[1])
     pkg = tmp / "pkg" / "ftmanip"
     shutil.copytree(default_package_dir(), pkg, ignore=shutil.ignore_patterns("__pycache__"))
-    with open(pkg / "trajectory.py", "a") as f:
+    with open(pkg / "models" / "trajectory.py", "a") as f:
         f.write("\\n# modified copy (tests/test_fmus.py)\\n")
     fmu = build_fmu(layout.fmu_dir() / "ReferenceTrajectory" / "ReferenceTrajectory.py", tmp / "out", package_dir=pkg)
     from fmpy import extract, read_model_description

@@ -42,7 +42,7 @@ def require(path: Path) -> Path:
 
 
 def run_cli(*args) -> subprocess.CompletedProcess:
-    p = subprocess.run([sys.executable, "-m", "ftmanip.cli.main", "run", *map(str, args)],
+    p = subprocess.run([sys.executable, "-m", "ftmanip.cli", "run", *map(str, args)],
                        check=False, capture_output=True, text=True, timeout=120)
     assert p.returncode == 0, f"ftmanip run {' '.join(map(str, args))} exited {p.returncode}:\n{p.stderr}"
     return p

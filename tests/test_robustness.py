@@ -113,14 +113,14 @@ def test_robust_systems_validate(built):
         assert ssp.validate_ssp(ssp.ssp_path(SYSTEMS[name])) == [], name
     r, c = SYSTEMS["Manipulator_robust"], SYSTEMS["Manipulator_corrected"]
     assert r.component("plant") == c.component("plant") and r.connections == c.connections
-    assert SYSTEMS["Manipulator_robust_encoder"].component("encoder").params == ENCODER
+    assert SYSTEMS["Manipulator_robust_encoder"].component("encoder").params == QUANTIZING_ENCODER
 
 
 def test_with_sensor_keeps_a_changed_plant():
     heavier = with_params(SYSTEMS["Manipulator_corrected"], "plant", manipulator={"m1": 1.1})
     both = with_sensor(heavier, ComponentDescription("encoder", ENCODER, QUANTIZING_ENCODER))
     assert both.component("plant").params.manipulator.m1 == 1.1
-    assert both.component("encoder").params == ENCODER
+    assert both.component("encoder").params == QUANTIZING_ENCODER
 
 
 def test_friction_substep_is_bounded_per_block():

@@ -20,7 +20,7 @@ BASELINE = layout.ssp_dir() / "Manipulator_baseline.ssp"
 
 
 def ftmanip(*args, cwd=None, timeout=300):
-    return subprocess.run([sys.executable, "-m", "ftmanip.cli.main", *map(str, args)], cwd=cwd, capture_output=True,
+    return subprocess.run([sys.executable, "-m", "ftmanip.cli", *map(str, args)], cwd=cwd, capture_output=True,
                           text=True, timeout=timeout)
 
 

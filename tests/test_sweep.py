@@ -45,7 +45,7 @@ def write_spec(tmp_path, samples=2, stop=0.3, extra=""):
 
 
 def cli(*args, timeout=600, **kw):
-    return subprocess.run([sys.executable, "-m", "ftmanip.cli.main", *map(str, args)], capture_output=True, text=True,
+    return subprocess.run([sys.executable, "-m", "ftmanip.cli", *map(str, args)], capture_output=True, text=True,
                           timeout=timeout, **kw)
 
 
@@ -95,7 +95,7 @@ def test_local_cluster_sweep_rows_metadata_resume_and_failures(built, tmp_path):
                for x in bad)
     assert all(x["status"] == "ok" and x["tracking_max"] > 0 and x["peak_u[1]"] > 0 for x in good)
     meta = t.schema.metadata
-    assert meta[b"ftmanip.analysis.sweep.spec"].decode() == spec.read_text()
+    assert meta[b"ftmanip.sweep.spec"].decode() == spec.read_text()
     assert all(v for v in json.loads(meta[b"ftmanip.fmu_build_ids"]).values())
     assert out.with_suffix(".csv").read_text().count("\n") == 9
     # the same output again with more draws: the 8 finished rows are kept as they were, 4 added
@@ -117,7 +117,7 @@ def test_output_of_another_sweep_is_refused(built, tmp_path):
 def test_ctrl_c_keeps_the_finished_rows(built, tmp_path):
     spec = write_spec(tmp_path, samples=40, stop=0.5)
     out = tmp_path / "out.parquet"
-    p = subprocess.Popen([sys.executable, "-m", "ftmanip.cli.main", "sweep", str(spec), "--output", str(out),
+    p = subprocess.Popen([sys.executable, "-m", "ftmanip.cli", "sweep", str(spec), "--output", str(out),
                           "--workers", "1"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 120
     line = ""
@@ -234,7 +234,7 @@ def test_a_signal_to_the_process_group_leaves_nothing(built, tmp_path, sig, code
     out = tmp_path / "out.parquet"
     tmp = tmp_path / "tmp"
     tmp.mkdir()
-    p = subprocess.Popen([sys.executable, "-m", "ftmanip.cli.main", "sweep", str(spec), "--output", str(out),
+    p = subprocess.Popen([sys.executable, "-m", "ftmanip.cli", "sweep", str(spec), "--output", str(out),
                           "--workers", "1"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                          env=dict(os.environ, TMPDIR=str(tmp)), start_new_session=True)
     deadline = time.monotonic() + 120
@@ -506,7 +506,7 @@ def test_docs_check_writes_nothing(tiny_checkout, monkeypatch, capsys):
 def test_a_signal_during_docs_leaves_nothing(tiny_checkout, sig, code):
     root = tiny_checkout
     tmp = root.parent / "tmp"
-    p = subprocess.Popen([sys.executable, "-m", "ftmanip.cli.main", "docs", "--only", "sweep studies/tiny.toml"],
+    p = subprocess.Popen([sys.executable, "-m", "ftmanip.cli", "docs", "--only", "sweep studies/tiny.toml"],
                          cwd=root, env=dict(os.environ, FTMANIP_ROOT=str(root), TMPDIR=str(tmp)),
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
     deadline = time.monotonic() + 60
@@ -573,8 +573,8 @@ assert sys.path[0].startswith(str(d)), sys.path[:2]
 cluster = local_cluster(1, sys.argv[2])
 try:
     with Client(cluster) as c:
-        print(c.submit(lambda: __import__("ftmanip.analysis.sweep").sweep.__file__).result() ==
-              ftmanip.__file__.replace("__init__.py", "sweep/__init__.py"))
+        print(c.submit(lambda: __import__("ftmanip.analysis.sweep").analysis.sweep.__file__).result() ==
+              ftmanip.__file__.replace("__init__.py", "analysis/sweep/__init__.py"))
 finally:
     cluster.close()
 s.freeInstance()

@@ -25,7 +25,7 @@ from ftmanip.systems.catalogue import FMU_NAMES
 from ftmanip.native.toolchain import find_c_compiler
 
 CORRECTED = layout.ssp_dir() / "Manipulator_corrected.ssp"
-FTMANIP = [sys.executable, "-m", "ftmanip.cli.main"]
+FTMANIP = [sys.executable, "-m", "ftmanip.cli"]
 PREVIOUS = "previous results, must survive\n"
 
 
@@ -388,7 +388,7 @@ def test_signal_within_a_one_chunk_run(work, sig, code, kernel):
 def test_signal_during_the_imports(work, sig, code, after):
     """During the imports (numpy: the parser's; fmpy: the run's), before anything is loaded: one
     line, no traceback.  ``-X importtime`` tells when a module is imported (on stderr)."""
-    p = subprocess.Popen([sys.executable, "-X", "importtime", "-m", "ftmanip.cli.main", "run", "--output", "out.csv",
+    p = subprocess.Popen([sys.executable, "-X", "importtime", "-m", "ftmanip.cli", "run", "--output", "out.csv",
                           "--stop-time", "0.05"], cwd=work, env=env_for(work), stdout=subprocess.PIPE,
                          stderr=subprocess.PIPE, text=True)
     while (line := p.stderr.readline()).rsplit("|", 1)[-1].strip() != after:

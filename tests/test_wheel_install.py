@@ -82,7 +82,7 @@ def test_installed_runs_from_an_empty_folder_with_no_compiler_and_equals_the_che
     workspace = [p for p in (home / ".cache" / "ftmanip").iterdir()]
     assert len(workspace) == 1 and (workspace[0].stat().st_mode & 0o777) == 0o700
     assert (workspace[0] / "ssp" / "Manipulator_corrected.ssp").is_file()
-    ref = subprocess.run([sys.executable, "-m", "ftmanip.cli.main", "run", "--stop-time", "0.5", "--output",
+    ref = subprocess.run([sys.executable, "-m", "ftmanip.cli", "run", "--stop-time", "0.5", "--output",
                           str(tmp_path / "checkout.csv")], cwd=ROOT, capture_output=True, text=True, timeout=600)
     assert ref.returncode == 0, ref.stderr
     assert (tmp_path / "empty" / "out.csv").read_bytes() == (tmp_path / "checkout.csv").read_bytes()

@@ -1,5 +1,5 @@
 import sys
 
-from ftmanip.cli import main
+from ftmanip.cli.main import main
 
 sys.exit(main())

@@ -173,7 +173,7 @@ def spec_of(table):
 
     from ftmanip.analysis.sweep.spec import load_spec
 
-    text = (table.schema.metadata or {}).get(b"ftmanip.analysis.sweep.spec", b"").decode()
+    text = (table.schema.metadata or {}).get(b"ftmanip.sweep.spec", b"").decode()
     if "method" not in text:
         return None
     with tempfile.TemporaryDirectory() as d:

@@ -6,6 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from ftmanip.models.computed_torque import ComputedTorqueController, ComputedTorqueParams
+from ftmanip.models import control as laws
 from ftmanip.models.control import controller_kind, controller_outputs
 from ftmanip.models.parameters import POSITIVE, param
 

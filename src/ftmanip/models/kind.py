@@ -208,8 +208,3 @@ class Kind:
 def dense(outputs, inputs) -> tuple:
     """Every element of each of ``outputs`` depends on every element of ``inputs``."""
     return tuple(Dependency(o, tuple(inputs)) for o in outputs)
-
-
-def dense(outputs, inputs) -> tuple:
-    """Every element of each of ``outputs`` depends on every element of ``inputs``."""
-    return tuple(Dependency(o, tuple(inputs)) for o in outputs)

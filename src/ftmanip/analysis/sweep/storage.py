@@ -13,7 +13,7 @@ from pathlib import Path
 from ftmanip.core.validation import quoted
 from ftmanip.analysis.sweep.spec import MAX_SAMPLES, ResumeError, Spec, system_name
 
-INPUTS_KEY = b"ftmanip.analysis.sweep.inputs"
+INPUTS_KEY = b"ftmanip.sweep.inputs"
 MAX_TABLE_BYTES = 256 * 2**20  # a resumed table, as its metadata declares it uncompressed
 
 
@@ -66,8 +66,8 @@ def write_table(rows: list, path, spec, csv: bool = False, sources: dict | None 
     names = list(dict.fromkeys(k for r in rows for k in r))
     table = pa.Table.from_pylist([{k: r.get(k) for k in names} for r in rows])
     sources = inputs(spec, build_ids) if sources is None else sources
-    meta = {b"ftmanip.analysis.sweep.spec": spec.text.encode(), b"ftmanip.analysis.sweep.digest": spec.digest.encode(),
-            b"ftmanip.analysis.sweep.samples": str(spec.samples).encode(), b"ftmanip.version": __version__.encode(),
+    meta = {b"ftmanip.sweep.spec": spec.text.encode(), b"ftmanip.sweep.digest": spec.digest.encode(),
+            b"ftmanip.sweep.samples": str(spec.samples).encode(), b"ftmanip.version": __version__.encode(),
             b"ftmanip.fmu_build_ids": json.dumps(build_ids(list(spec.systems))).encode(),
             INPUTS_KEY: json.dumps(sources).encode()}
     table = table.replace_schema_metadata({**(table.schema.metadata or {}), **meta})
@@ -140,7 +140,7 @@ def read_table(path, spec: Spec, now: dict) -> list:
             raise ResumeError(f"{where}: declares {md.num_rows:,} rows and {declared:,} bytes: the limits are "
                             f"{MAX_SAMPLES:,} rows and {MAX_TABLE_BYTES:,} bytes")
         meta = pf.schema_arrow.metadata or {}
-        digest = meta.get(b"ftmanip.analysis.sweep.digest", b"").decode("utf-8", "replace")
+        digest = meta.get(b"ftmanip.sweep.digest", b"").decode("utf-8", "replace")
         if digest != spec.digest:
             raise ResumeError(f"{path} holds the results of another sweep (spec digest {quoted(digest or 'none', 20, True)}, "
                             f"this one {spec.digest}): give another --output, or remove it")

@@ -1,0 +1,5 @@
+import sys
+
+from ftmanip.cli.main import main
+
+sys.exit(main())
