@@ -50,10 +50,12 @@ toolchain = _toolchain()
 
 def shim_sources(fmi: int = 2) -> list:
     """The sources of the FMI ``fmi``.0 shim relative to the package (shim.h): its own ``fmiN_*.c``
-    files and the FMI-version-neutral ones (no ``fmiN_`` prefix), then the header."""
+    files and the FMI-version-neutral ones (no ``fmiN_`` prefix), then its private headers
+    (``fmiN_*.h``, if any) and the shared header."""
     d = PKG / SHIM_DIR
     c = [p.name for p in sorted(d.glob("*.c")) if p.name.startswith(f"fmi{fmi}_") or not re.match(r"fmi\d_", p.name)]
-    return [f"{SHIM_DIR}/{n}" for n in (*c, "shim.h")]
+    h = [p.name for p in sorted(d.glob(f"fmi{fmi}_*.h"))]
+    return [f"{SHIM_DIR}/{n}" for n in (*c, *h, "shim.h")]
 
 
 def native_contract() -> int:
@@ -62,7 +64,8 @@ def native_contract() -> int:
 
 
 def fmi3_sources() -> list:
-    """The FMI 3.0 front end's sources: ``fmi3_front.c`` and the shim's FMI-version neutral files."""
+    """The FMI 3.0 front end's sources: its ``fmi3_*.c`` files and private header ``fmi3_front.h``,
+    and the shim's FMI-version neutral files."""
     return shim_sources(fmi=3)
 
 

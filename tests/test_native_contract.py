@@ -177,18 +177,24 @@ def test_the_built_fmu_keeps_the_contract_of_its_slave(built, name):
 
 
 def test_the_fmi3_front_end_compiles_cleanly_and_exports_the_fmi3_api_only(tmp_path):
-    """The FMI 3.0 editions' binary: its own file plus the shim's FMI-version neutral ones, the
-    official FMI 3.0 headers, its contract from the build; it exports every FMI 3.0 function and
-    nothing else (none of the FMI 2.0 API, none of the shared insides)."""
+    """The FMI 3.0 editions' binary: its own files (fmi3_*.c, with their private header
+    fmi3_front.h) plus the shim's FMI-version neutral ones, the official FMI 3.0 headers, its
+    contract from the build; it exports every FMI 3.0 function and nothing else (none of the FMI
+    2.0 API, none of the shared insides, none of the helpers its files share)."""
     from ftmanip.fmi.fmi3 import FMI3_CONTRACT
 
     cc = find_c_compiler()
     shim = ROOT / "src" / "ftmanip" / "fmi" / "_shim"
     front = shim / "fmi3_front.c"
-    text = front.read_text()
-    assert '#include "fmi3Functions.h"' in text and '#include "shim.h"' in text
-    assert not re.search(r"typedef[^;]*\bfmi3(Status|Instance|Float64|Boolean|ValueReference)\b\s*;", text)
-    sources = [str(front), *(str(shim / n) for n in ("cpython.c", "logger.c", "loader.c", "python_runtime.c"))]
+    own = sorted(shim.glob("fmi3_*.c"))
+    assert front in own and len(own) > 1
+    header = (shim / "fmi3_front.h").read_text()
+    assert '#include "fmi3Functions.h"' in header and '#include "shim.h"' in header
+    for f in own:
+        text = f.read_text()
+        assert '#include "fmi3_front.h"' in text, f.name
+        assert not re.search(r"typedef[^;]*\bfmi3(Status|Instance|Float64|Boolean|ValueReference)\b\s*;", text)
+    sources = [*map(str, own), *(str(shim / n) for n in ("cpython.c", "logger.c", "loader.c", "python_runtime.c"))]
     so = tmp_path / "front.so"
     r = subprocess.run([*cc, "-std=gnu11", "-O2", "-shared", "-fPIC", "-fvisibility=hidden", "-Wall", "-Wextra",
                         "-Werror", f"-I{fmi2_headers()}", f"-DFTMANIP_NATIVE_CONTRACT={handover.NATIVE_CONTRACT}",
@@ -197,10 +203,20 @@ def test_the_fmi3_front_end_compiles_cleanly_and_exports_the_fmi3_api_only(tmp_p
     assert r.returncode == 0, r.stderr
     nm = subprocess.run(["nm", "-D", "--defined-only", str(so)], capture_output=True, text=True, check=True)
     exported = {ln.split()[-1] for ln in nm.stdout.splitlines() if ln.strip()}
-    header = (Path(fmi2_headers()) / "fmi3Functions.h").read_text()
-    api = set(re.findall(r"FMI3_Export\s+fmi3\w+TYPE\s+(fmi3\w+);", header))
+    official = (Path(fmi2_headers()) / "fmi3Functions.h").read_text()
+    api = set(re.findall(r"FMI3_Export\s+fmi3\w+TYPE\s+(fmi3\w+);", official))
     assert api and exported == api, (api ^ exported)
     r = subprocess.run([*cc, "-std=gnu11", "-fsyntax-only", f"-I{fmi2_headers()}",
                         f"-DFTMANIP_NATIVE_CONTRACT={handover.NATIVE_CONTRACT}", str(front)],
                        capture_output=True, text=True)
     assert r.returncode != 0 and "FTMANIP_FMI3_CONTRACT" in r.stderr  # the contract must come from the build
+
+
+def test_no_shim_source_is_longer_than_600_lines():
+    """Each C file of the shim (both front ends and the neutral files) and each header keeps to one
+    concern: none over 600 lines."""
+    shim = ROOT / "src" / "ftmanip" / "fmi" / "_shim"
+    files = sorted([*shim.glob("*.c"), *shim.glob("*.h")])
+    assert files
+    long = {f.name: n for f in files if (n := len(f.read_text().splitlines())) > 600}
+    assert not long, long

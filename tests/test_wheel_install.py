@@ -61,7 +61,7 @@ def test_the_wheel_is_platform_tagged_and_carries_native_code_and_sources(wheel)
     assert wheel.name.endswith("-linux_x86_64.whl") and "-none-any" not in wheel.name
     names = set(zipfile.ZipFile(wheel).namelist())
     assert {"ftmanip/fmi/_shim/fmi2_status_shim.so", "ftmanip/fmi/_shim/shim.h", "ftmanip/fmi/_shim/fmi2_fast_path.c",
-            "ftmanip/fmi/_shim/fmi3_front.so", "ftmanip/fmi/_shim/fmi3_front.c",
+            "ftmanip/fmi/_shim/fmi3_front.so", "ftmanip/fmi/_shim/fmi3_front.c", "ftmanip/fmi/_shim/fmi3_front.h",
             "ftmanip/master/_kernel.so", "ftmanip/native.json", "ftmanip/toolchain.py",
             "ftmanip/sources/fmus/Manipulator3DOF/Manipulator3DOF.py",
             "ftmanip/sources/ssp/Manipulator_corrected/SystemStructure.ssd"} <= names

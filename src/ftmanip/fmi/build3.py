@@ -10,7 +10,7 @@ beside ``fmus/<Name>.fmu``).  The edition carries:
   pythonfmu base classes the slave derives from), so both run the same Python code;
 - ``modelDescription.xml``: FMI 3.0, from the same table (:mod:`ftmanip.fmi.model_description3`),
   the FMI 2.0 guid as instantiationToken;
-- ``binaries/x86_64-linux/<Name>.so``: the FMI 3.0 front end (``_shim/fmi3_front.c``, compiled
+- ``binaries/x86_64-linux/<Name>.so``: the FMI 3.0 front end (``_shim/fmi3_*.c``, compiled
   by the build backend, ``ftmanip.native.FMI3_FRONT``), which starts Python when the host has
   none and drives the slave through :mod:`ftmanip.fmi.fmi3`;
 - ``documentation/``: the FMI 2.0 edition's.

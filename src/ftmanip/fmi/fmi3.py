@@ -1,5 +1,5 @@
 """The FMI 3.0 edition of an FtSlave: its variables as FMI 3.0 declares them (joint vectors as
-arrays) and :class:`Instance`, what the FMI 3.0 front end (``_shim/fmi3_front.c``) drives.
+arrays) and :class:`Instance`, what the FMI 3.0 front end (``_shim/fmi3_*.c``) drives.
 
 The front end implements the FMI 3.0 C API itself (no pythonfmu3): it starts Python as the FMI 2.0
 status shim does, imports the FMU's slave module (``resources/<Name>.py``, the same guarded module

@@ -1,88 +1,29 @@
 /*
- * fmi3_front.c -- the FMI 3.0 co-simulation API of ftmanip's FMUs (their FMI 3.0 editions).
- *
- * Why: the FMI 3.0 edition of an FMU runs the same Python slave as its FMI 2.0 edition (an FtSlave:
- * the same checks, statuses, messages and numbers), so this library implements the FMI 3.0 C API
- * itself and calls that slave through ftmanip.fmi.fmi3.Instance, which expands the array value
- * references into the slave's rows.  No pythonfmu3 and no numpy: nothing but the CPython C API,
- * resolved at run time from the process (a Python host's interpreter, or one started for a host
- * without Python).  That part is the status shim's own FMI-version neutral code (../shim.h:
- * python_runtime.c, cpython.c, logger.c, loader.c), linked into this library.
- *
- * Statuses are chosen as in the FMI 2.0 shim: a call returns the worst status of the messages the
- * slave logged during it (capped at fmi3Error), or worse if the call itself failed.  Messages of
- * status >= fmi3Error always reach the importer's logger, the others when logging is on.
- *
- * Fast path (the same as the FMI 2.0 shim's): fmi3GetFloat64 / fmi3SetFloat64 of variables that need
- * no Python code (the slave's _ft_direct masks) read and write the slave's value list directly;
- * fmi3DoStep calls the slave's do_step; everything else goes through Instance's methods.
- *
- * The contract with the Python side is ftmanip.fmi.fmi3.FMI3_CONTRACT (FTMANIP_FMI3_CONTRACT here).
+ * fmi3_front.c -- the FMI 3.0 front end's instances (the front end's parts: fmi3_front.h): their
+ * instantiation (the checks, the slave module imported, ftmanip.fmi.fmi3.instantiate), the life
+ * cycle (initialization, terminate, reset, free) and fmi3DoStep; and what every call of the front
+ * end uses: the instance's logger, the messages the slave queued forwarded to the importer, a Python
+ * failure logged.  fmi3GetVersion and fmi3SetDebugLogging.
  */
 #define _GNU_SOURCE
 #include <ctype.h>
 #include <dlfcn.h>
-#include <math.h>
-#include <pthread.h>
 #include <stdarg.h>
-#include <stddef.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
 
-#include "fmi3Functions.h" /* the official FMI 3.0 headers (the build passes fmpy's c-code folder) */
+#include "fmi3_front.h"
 
-#ifndef FTMANIP_FMI3_CONTRACT
-#error "FTMANIP_FMI3_CONTRACT (ftmanip.fmi.fmi3.FMI3_CONTRACT) must be given by the build"
-#endif
-
-#include "shim.h" /* the shim's FMI-version neutral pieces: Python start-up, CPython functions, logger */
-
-#define py ftm_py
-#define gil ftm_py_gil
-
-/* ------------------------------------------------------------------------------ instances */
-#define LIVE_MAGIC 0x66746d616e693321ULL
-#define STATE_MAGIC 0x66746d3373746174ULL
-
-typedef struct {
-    unsigned long long magic;
-    char* name;
-    fmi3InstanceEnvironment env;
-    fmi3LogMessageCallback logger;
-    int logging;
-    ftm_call_log log;     /* the worst status logged during the current call */
-    PyObject* inst;       /* ftmanip.fmi.fmi3.Instance */
-    PyObject* values;     /* the slave's value list */
-    PyObject* slave;
-    PyObject* queue;
-    PyObject* step;
-    PyObject* get_span;   /* the slave's get_span / set_span (handover contract): one block of rows */
-    PyObject* set_span;
-    PyObject* direct;     /* bytes 2n */
-    PyObject* sizes;      /* bytes n + 1 */
-    PyObject* dirty_name;
-    const unsigned char* get_mask;
-    const unsigned char* set_mask;
-    const unsigned char* size_of;
-    size_t n;
-    int has_ft;
-    char** strings;       /* fmi3GetString's results, valid until the next call */
-    size_t n_strings;
-} Inst;
-
-typedef struct { unsigned long long magic; PyObject* obj; } State;
-
-#define LIVE(c) ((c) && ((Inst*)(c))->magic == LIVE_MAGIC)
-
+/* ------------------------------------------------------------- what every call uses */
 static void log_to(Inst* s, fmi3Status status, const char* category, const char* msg)
 {
     ftm_call_note(&s->log, (int)status);
     if (s->logger && (s->logging || status >= fmi3Error)) s->logger(s->env, status, category ? category : "", msg);
 }
 
-static void logf_(Inst* s, fmi3Status status, const char* fmt, ...)
+void ftm3_logf(Inst* s, fmi3Status status, const char* fmt, ...)
 {
     char buf[1024];
     va_list ap;
@@ -91,8 +32,6 @@ static void logf_(Inst* s, fmi3Status status, const char* fmt, ...)
     va_end(ap);
     log_to(s, status, status >= fmi3Error ? "logStatusError" : "logAll", buf);
 }
-
-static fmi3Status merge(Inst* s, fmi3Status st) { return (fmi3Status)ftm_call_status(&s->log, (int)st, fmi3Error); }
 
 /* The pending Python exception as one line ("Type: message"; cleared), into text. */
 static void py_error_text(char* text, size_t n)
@@ -113,16 +52,14 @@ static void py_error_text(char* text, size_t n)
     for (int i = 0; i < 6; i++) if (o[i]) py.DecRef(o[i]);
 }
 
-/* A Python exception where none should be (the Python side catches everything): logged, fmi3Error. */
-static void py_failure(Inst* s, const char* call)
+void ftm3_py_failure(Inst* s, const char* call)
 {
     char text[512];
     py_error_text(text, sizeof text);
-    logf_(s, fmi3Error, "%s: %s", call, text);
+    ftm3_logf(s, fmi3Error, "%s: %s", call, text);
 }
 
-/* Forward the messages the slave queued, with FMI 3.0 names (Instance.drain). */
-static void flush(Inst* s)
+void ftm3_flush(Inst* s)
 {
     if (py.ListSize(s->queue) <= 0) {
         if (py.ErrOccurred()) py.ErrClear();
@@ -181,73 +118,10 @@ static int attach(Inst* s)
     return 1;
 }
 
-static int fast_enabled(void)
-{
-    const char* env = getenv("FTMANIP_FMI_FASTPATH");
-    return !(env && strcmp(env, "0") == 0);
-}
-
-/* The rows of vr[0..nvr) if every one can be read (get) or written (set) straight from the value
-   list and they hold nValues values in all; else 0 (the Python path decides and reports). */
-static int direct_rows(const Inst* s, const unsigned char* mask, const fmi3ValueReference vr[], size_t nvr,
-                       size_t nValues)
-{
-    if (!mask || !fast_enabled()) return 0;
-    size_t total = 0;
-    for (size_t i = 0; i < nvr; i++) {
-        size_t lo = vr[i], k = lo < s->n ? s->size_of[lo] : 0;
-        if (!k) return 0;
-        for (size_t j = lo; j < lo + k; j++)
-            if (!mask[j]) return 0;
-        total += k;
-    }
-    return total == nValues;
-}
-
-/* The rows lo .. hi - 1 if vr[0..nvr) are Float64 variables one after the other in the table
-   holding nValues values in all (a master's usual request: consecutive arrays); else 0.  Such a
-   block goes to the slave's get_span / set_span, the same as get_real / set_real of its rows. */
-static int span_rows(const Inst* s, const fmi3ValueReference vr[], size_t nvr, size_t nValues, size_t* lo,
-                     size_t* hi)
-{
-    if (!nvr || !fast_enabled()) return 0;
-    size_t end = vr[0];
-    for (size_t i = 0; i < nvr; i++) {
-        size_t k = vr[i] < s->n ? s->size_of[vr[i]] : 0;
-        if (!k || vr[i] != end) return 0;
-        end += k;
-    }
-    *lo = vr[0];
-    *hi = end;
-    return end - vr[0] == nValues;
-}
-
-static PyObject* vr_tuple(const fmi3ValueReference vr[], size_t n)
-{
-    PyObject* t = py.TupleNew((ptrdiff_t)n);
-    if (!t) return NULL;
-    for (size_t i = 0; i < n; i++) py.TupleSetItem(t, (ptrdiff_t)i, py.LongFromUnsignedLong(vr[i]));
-    return t;
-}
-
-#define ENTER(c, call)                                              \
-    if (!LIVE(c)) return fmi3Error;                                 \
-    Inst* s = (Inst*)(c);                                           \
-    int g_ = gil();                                                 \
-    ftm_call_begin(&s->log);                                        \
-    fmi3Status st = fmi3OK;                                         \
-    const char* call_ = call;                                       \
-    (void)call_
-#define LEAVE()                                                     \
-    flush(s);                                                       \
-    py.GILState_Release(g_);                                        \
-    return merge(s, st)
-
-/* inst.<method>(args) for its effect (statuses come from the messages). */
-static fmi3Status call_void(Inst* s, const char* call, PyObject* res)
+fmi3Status ftm3_call_void(Inst* s, const char* call, PyObject* res)
 {
     if (!res) {
-        py_failure(s, call);
+        ftm3_py_failure(s, call);
         return fmi3Error;
     }
     py.DecRef(res);
@@ -265,7 +139,7 @@ fmi3Status fmi3SetDebugLogging(fmi3Instance c, fmi3Boolean loggingOn, size_t n, 
     return fmi3OK;
 }
 
-static void log_plain(fmi3LogMessageCallback logger, fmi3InstanceEnvironment env, fmi3Status st, const char* msg)
+void ftm3_log_plain(fmi3LogMessageCallback logger, fmi3InstanceEnvironment env, fmi3Status st, const char* msg)
 {
     if (logger) logger(env, st, "logStatusError", msg);
 }
@@ -341,22 +215,22 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
     (void)nRequiredIntermediateVariables; (void)intermediateUpdate;
     char why[1200], model[256], resources[4096];
     if (!ftm_ensure_python()) {
-        log_plain(logMessage, instanceEnvironment, fmi3Error, ftm_python_error());
+        ftm3_log_plain(logMessage, instanceEnvironment, fmi3Error, ftm_python_error());
         return NULL;
     }
     if (!ftm_py_resolve()) {
         snprintf(why, sizeof why, "the Python C API in this process lacks %s", ftm_py_missing());
-        log_plain(logMessage, instanceEnvironment, fmi3Error, why);
+        ftm3_log_plain(logMessage, instanceEnvironment, fmi3Error, why);
         return NULL;
     }
     if (eventModeUsed) {
-        log_plain(logMessage, instanceEnvironment, fmi3Error, "fmi3InstantiateCoSimulation: eventModeUsed = true, "
-                  "but this FMU has no events (hasEventMode is false): instantiate it with eventModeUsed = false");
+        ftm3_log_plain(logMessage, instanceEnvironment, fmi3Error, "fmi3InstantiateCoSimulation: eventModeUsed = true, "
+                       "but this FMU has no events (hasEventMode is false): instantiate it with eventModeUsed = false");
         return NULL;
     }
     if (!resourcePath || !*resourcePath) {
-        log_plain(logMessage, instanceEnvironment, fmi3Error, "fmi3InstantiateCoSimulation: no resourcePath given: "
-                  "this FMU runs the Python code in its resources folder");
+        ftm3_log_plain(logMessage, instanceEnvironment, fmi3Error, "fmi3InstantiateCoSimulation: no resourcePath "
+                       "given: this FMU runs the Python code in its resources folder");
         return NULL;
     }
     snprintf(resources, sizeof resources, "%s", resourcePath);
@@ -365,15 +239,15 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
     struct stat sb;
     if (stat(resources, &sb) != 0 || !S_ISDIR(sb.st_mode)) {
         snprintf(why, sizeof why, "fmi3InstantiateCoSimulation: resourcePath %.900s: no such folder", resourcePath);
-        log_plain(logMessage, instanceEnvironment, fmi3Error, why);
+        ftm3_log_plain(logMessage, instanceEnvironment, fmi3Error, why);
         return NULL;
     }
     if (!token_ok(resources, instantiationToken, why, sizeof why)) {
-        log_plain(logMessage, instanceEnvironment, fmi3Error, why);
+        ftm3_log_plain(logMessage, instanceEnvironment, fmi3Error, why);
         return NULL;
     }
     if (!model_identifier(model, sizeof model)) {
-        log_plain(logMessage, instanceEnvironment, fmi3Fatal, "cannot tell this FMU's model identifier");
+        ftm3_log_plain(logMessage, instanceEnvironment, fmi3Fatal, "cannot tell this FMU's model identifier");
         return NULL;
     }
     Inst* s = (Inst*)calloc(1, sizeof(Inst));
@@ -420,45 +294,20 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
     s->dirty_name = py.UnicodeFromString("outputs_stale");
     int ok = s->inst && s->dirty_name && attach(s);
     if (s->inst && !ok && !why[0]) snprintf(why, sizeof why, "the FMU's Python slave lacks what fmi3_front.c uses");
-    if (ok) flush(s);   /* what the slave logged while it was created */
+    if (ok) ftm3_flush(s);   /* what the slave logged while it was created */
     if (!ok) {
         if (s->inst) py.DecRef(s->inst);
         if (s->dirty_name) py.DecRef(s->dirty_name);
     }
     py.GILState_Release(g);
     if (!ok) {
-        log_plain(logMessage, instanceEnvironment, fmi3Error, why);
+        ftm3_log_plain(logMessage, instanceEnvironment, fmi3Error, why);
         s->magic = 0;
         free(s->name);
         free(s);
         return NULL;
     }
     return s;
-}
-
-fmi3Instance fmi3InstantiateModelExchange(fmi3String instanceName, fmi3String instantiationToken,
-                                          fmi3String resourcePath, fmi3Boolean visible, fmi3Boolean loggingOn,
-                                          fmi3InstanceEnvironment instanceEnvironment,
-                                          fmi3LogMessageCallback logMessage)
-{
-    (void)instanceName; (void)instantiationToken; (void)resourcePath; (void)visible; (void)loggingOn;
-    log_plain(logMessage, instanceEnvironment, fmi3Error, "fmi3InstantiateModelExchange: this FMU implements "
-              "co-simulation only");
-    return NULL;
-}
-
-fmi3Instance fmi3InstantiateScheduledExecution(fmi3String instanceName, fmi3String instantiationToken,
-                                               fmi3String resourcePath, fmi3Boolean visible, fmi3Boolean loggingOn,
-                                               fmi3InstanceEnvironment instanceEnvironment,
-                                               fmi3LogMessageCallback logMessage, fmi3ClockUpdateCallback clockUpdate,
-                                               fmi3LockPreemptionCallback lockPreemption,
-                                               fmi3UnlockPreemptionCallback unlockPreemption)
-{
-    (void)instanceName; (void)instantiationToken; (void)resourcePath; (void)visible; (void)loggingOn;
-    (void)clockUpdate; (void)lockPreemption; (void)unlockPreemption;
-    log_plain(logMessage, instanceEnvironment, fmi3Error, "fmi3InstantiateScheduledExecution: this FMU implements "
-              "co-simulation only");
-    return NULL;
 }
 
 void fmi3FreeInstance(fmi3Instance c)
@@ -486,7 +335,7 @@ fmi3Status fmi3EnterInitializationMode(fmi3Instance c, fmi3Boolean toleranceDefi
     PyObject* start = py.FloatFromDouble(startTime);
     PyObject* name = py.UnicodeFromString("enter_initialization_mode");
     PyObject* fn = py.GetAttrString(s->inst, "enter_initialization_mode");
-    st = call_void(s, call_, fn ? py.CallFunctionObjArgs(fn, tol, start, stop, NULL) : NULL);
+    st = ftm3_call_void(s, call_, fn ? py.CallFunctionObjArgs(fn, tol, start, stop, NULL) : NULL);
     PyObject* o[] = {tol, stop, start, name, fn};
     for (int i = 0; i < 5; i++) if (o[i]) py.DecRef(o[i]);
     LEAVE();
@@ -495,277 +344,24 @@ fmi3Status fmi3EnterInitializationMode(fmi3Instance c, fmi3Boolean toleranceDefi
 fmi3Status fmi3ExitInitializationMode(fmi3Instance c)
 {
     ENTER(c, "fmi3ExitInitializationMode");
-    st = call_void(s, call_, py.CallMethod(s->inst, "exit_initialization_mode", NULL));
-    LEAVE();
-}
-
-fmi3Status fmi3EnterEventMode(fmi3Instance c)
-{
-    ENTER(c, "fmi3EnterEventMode");
-    logf_(s, fmi3Error, "fmi3EnterEventMode: this FMU has no event mode (hasEventMode is false)");
-    st = fmi3Error;
+    st = ftm3_call_void(s, call_, py.CallMethod(s->inst, "exit_initialization_mode", NULL));
     LEAVE();
 }
 
 fmi3Status fmi3Terminate(fmi3Instance c)
 {
     ENTER(c, "fmi3Terminate");
-    st = call_void(s, call_, py.CallMethod(s->inst, "terminate", NULL));
+    st = ftm3_call_void(s, call_, py.CallMethod(s->inst, "terminate", NULL));
     LEAVE();
 }
 
 fmi3Status fmi3Reset(fmi3Instance c)
 {
     ENTER(c, "fmi3Reset");
-    st = call_void(s, call_, py.CallMethod(s->inst, "reset", NULL));
+    st = ftm3_call_void(s, call_, py.CallMethod(s->inst, "reset", NULL));
     if (!attach(s)) {
-        logf_(s, fmi3Fatal, "fmi3Reset: the new slave lacks what fmi3_front.c uses");
+        ftm3_logf(s, fmi3Fatal, "fmi3Reset: the new slave lacks what fmi3_front.c uses");
         st = fmi3Fatal;
-    }
-    LEAVE();
-}
-
-/* ---------------------------------------------------------------------------- Float64 */
-fmi3Status fmi3GetFloat64(fmi3Instance c, const fmi3ValueReference vr[], size_t nvr, fmi3Float64 values[],
-                          size_t nValues)
-{
-    ENTER(c, "fmi3GetFloat64");
-    if (direct_rows(s, s->get_mask, vr, nvr, nValues)) {
-        size_t k = 0;
-        for (size_t i = 0; i < nvr; i++)
-            for (size_t j = vr[i], e = vr[i] + s->size_of[vr[i]]; j < e; j++) {
-                PyObject* x = py.ListGetItem(s->values, (ptrdiff_t)j);  /* borrowed */
-                values[k++] = x ? py.FloatAsDouble(x) : 0.0;
-            }
-        if (!py.ErrOccurred()) {
-            py.GILState_Release(g_);
-            return fmi3OK;
-        }
-        py.ErrClear();  /* not a float (a bug of the slave): the Python path says so */
-    }
-    size_t lo, hi;
-    PyObject* vrs = NULL;
-    PyObject* res;
-    if (span_rows(s, vr, nvr, nValues, &lo, &hi)) {
-        res = py.CallFunction(s->get_span, "nn", (ptrdiff_t)lo, (ptrdiff_t)hi);
-    } else {
-        vrs = vr_tuple(vr, nvr);
-        res = vrs ? py.CallMethod(s->inst, "get_float64", "On", vrs, (ptrdiff_t)nValues) : NULL;
-    }
-    if (!res) {
-        py_failure(s, call_);
-        st = fmi3Error;
-    } else if (res == py.None) {
-        st = fmi3Error;  /* logged by the Python side */
-    } else if (py.ListSize(res) != (ptrdiff_t)nValues) {
-        logf_(s, fmi3Error, "fmi3GetFloat64: the slave returned a wrong number of values");
-        st = fmi3Error;
-    } else {
-        for (size_t i = 0; i < nValues; i++) values[i] = py.FloatAsDouble(py.ListGetItem(res, (ptrdiff_t)i));
-        if (py.ErrOccurred()) {
-            py_failure(s, call_);
-            st = fmi3Error;
-        }
-    }
-    if (res) py.DecRef(res);
-    if (vrs) py.DecRef(vrs);
-    LEAVE();
-}
-
-fmi3Status fmi3SetFloat64(fmi3Instance c, const fmi3ValueReference vr[], size_t nvr, const fmi3Float64 values[],
-                          size_t nValues)
-{
-    ENTER(c, "fmi3SetFloat64");
-    if (direct_rows(s, s->set_mask, vr, nvr, nValues)) {
-        int ok = 1;
-        for (size_t i = 0; i < nValues && ok; i++) ok = isfinite(values[i]);
-        size_t k = 0;
-        for (size_t i = 0; i < nvr && ok; i++)
-            for (size_t j = vr[i], e = vr[i] + s->size_of[vr[i]]; j < e && ok; j++) {
-                PyObject* x = py.FloatFromDouble(values[k++]);
-                ok = x && py.ListSetItem(s->values, (ptrdiff_t)j, x) == 0;  /* steals x */
-            }
-        if (ok && s->has_ft) ok = py.ObjectSetAttr(s->slave, s->dirty_name, py.True) == 0;
-        if (ok) {
-            py.GILState_Release(g_);
-            return fmi3OK;
-        }
-        if (py.ErrOccurred()) py.ErrClear();  /* the Python path sets them all and reports */
-    }
-    size_t lo, hi;
-    PyObject* vrs = NULL;
-    PyObject* vals = py.TupleNew((ptrdiff_t)nValues);
-    if (vals)
-        for (size_t i = 0; i < nValues; i++) py.TupleSetItem(vals, (ptrdiff_t)i, py.FloatFromDouble(values[i]));
-    if (span_rows(s, vr, nvr, nValues, &lo, &hi)) {
-        st = call_void(s, call_, vals ? py.CallFunction(s->set_span, "nnO", (ptrdiff_t)lo, (ptrdiff_t)hi, vals) : NULL);
-    } else {
-        vrs = vr_tuple(vr, nvr);
-        st = call_void(s, call_, vrs && vals ? py.CallMethod(s->inst, "set_float64", "OO", vrs, vals) : NULL);
-    }
-    if (vals) py.DecRef(vals);
-    if (vrs) py.DecRef(vrs);
-    LEAVE();
-}
-
-/* ------------------------------------------------------------------ Int32, Boolean, String */
-static PyObject* get_typed(Inst* s, const char* kind, const fmi3ValueReference vr[], size_t nvr, size_t nValues)
-{
-    PyObject* vrs = vr_tuple(vr, nvr);
-    PyObject* res = vrs ? py.CallMethod(s->inst, "get_typed", "sOn", kind, vrs, (ptrdiff_t)nValues) : NULL;
-    if (vrs) py.DecRef(vrs);
-    if (res && (res == py.None || py.ListSize(res) != (ptrdiff_t)nValues)) {
-        py.DecRef(res);
-        res = NULL;
-        if (py.ErrOccurred()) py.ErrClear();
-        if (s->log.worst < fmi3Error) logf_(s, fmi3Error, "fmi3Get: the slave returned no values");
-    } else if (!res) {
-        py_failure(s, "fmi3Get");
-    }
-    return res;
-}
-
-fmi3Status fmi3GetInt32(fmi3Instance c, const fmi3ValueReference vr[], size_t nvr, fmi3Int32 values[], size_t nValues)
-{
-    ENTER(c, "fmi3GetInt32");
-    PyObject* res = get_typed(s, "Integer", vr, nvr, nValues);
-    if (res) {
-        for (size_t i = 0; i < nValues; i++) values[i] = (fmi3Int32)py.LongAsLong(py.ListGetItem(res, (ptrdiff_t)i));
-        py.DecRef(res);
-    } else st = fmi3Error;
-    LEAVE();
-}
-
-fmi3Status fmi3GetBoolean(fmi3Instance c, const fmi3ValueReference vr[], size_t nvr, fmi3Boolean values[],
-                          size_t nValues)
-{
-    ENTER(c, "fmi3GetBoolean");
-    PyObject* res = get_typed(s, "Boolean", vr, nvr, nValues);
-    if (res) {
-        for (size_t i = 0; i < nValues; i++) values[i] = py.ObjectIsTrue(py.ListGetItem(res, (ptrdiff_t)i)) == 1;
-        py.DecRef(res);
-    } else st = fmi3Error;
-    LEAVE();
-}
-
-fmi3Status fmi3GetString(fmi3Instance c, const fmi3ValueReference vr[], size_t nvr, fmi3String values[],
-                         size_t nValues)
-{
-    ENTER(c, "fmi3GetString");
-    PyObject* res = get_typed(s, "String", vr, nvr, nValues);
-    if (res) {
-        for (size_t i = 0; i < s->n_strings; i++) free(s->strings[i]);
-        free(s->strings);
-        s->strings = (char**)calloc(nValues ? nValues : 1, sizeof(char*));
-        s->n_strings = s->strings ? nValues : 0;
-        for (size_t i = 0; i < s->n_strings; i++) {
-            const char* t = py.UnicodeAsUTF8(py.ListGetItem(res, (ptrdiff_t)i));
-            s->strings[i] = strdup(t ? t : "");
-            values[i] = s->strings[i];
-        }
-        if (py.ErrOccurred()) py.ErrClear();
-        py.DecRef(res);
-    } else st = fmi3Error;
-    LEAVE();
-}
-
-static fmi3Status set_typed(Inst* s, const char* kind, const fmi3ValueReference vr[], size_t nvr, PyObject* vals)
-{
-    PyObject* vrs = vr_tuple(vr, nvr);
-    fmi3Status st = call_void(s, "fmi3Set", vrs && vals ? py.CallMethod(s->inst, "set_typed", "sOO", kind, vrs, vals)
-                                                        : NULL);
-    if (vrs) py.DecRef(vrs);
-    if (vals) py.DecRef(vals);
-    return st;
-}
-
-fmi3Status fmi3SetInt32(fmi3Instance c, const fmi3ValueReference vr[], size_t nvr, const fmi3Int32 values[],
-                        size_t nValues)
-{
-    ENTER(c, "fmi3SetInt32");
-    PyObject* vals = py.TupleNew((ptrdiff_t)nValues);
-    if (vals) for (size_t i = 0; i < nValues; i++) py.TupleSetItem(vals, (ptrdiff_t)i, py.LongFromLong(values[i]));
-    st = set_typed(s, "Integer", vr, nvr, vals);
-    LEAVE();
-}
-
-fmi3Status fmi3SetBoolean(fmi3Instance c, const fmi3ValueReference vr[], size_t nvr, const fmi3Boolean values[],
-                          size_t nValues)
-{
-    ENTER(c, "fmi3SetBoolean");
-    PyObject* vals = py.TupleNew((ptrdiff_t)nValues);
-    if (vals) for (size_t i = 0; i < nValues; i++) py.TupleSetItem(vals, (ptrdiff_t)i, py.BoolFromLong(values[i]));
-    st = set_typed(s, "Boolean", vr, nvr, vals);
-    LEAVE();
-}
-
-fmi3Status fmi3SetString(fmi3Instance c, const fmi3ValueReference vr[], size_t nvr, const fmi3String values[],
-                         size_t nValues)
-{
-    ENTER(c, "fmi3SetString");
-    PyObject* vals = py.TupleNew((ptrdiff_t)nValues);
-    if (vals) for (size_t i = 0; i < nValues; i++) py.TupleSetItem(vals, (ptrdiff_t)i, py.UnicodeFromString(values[i] ? values[i] : ""));
-    st = set_typed(s, "String", vr, nvr, vals);
-    LEAVE();
-}
-
-/* Types this FMU has no variables of: any value reference is an error. */
-#define NO_TYPE(Name, CType)                                                                          \
-    fmi3Status fmi3Get##Name(fmi3Instance c, const fmi3ValueReference vr[], size_t nvr, CType values[], \
-                             size_t nValues)                                                          \
-    {                                                                                                 \
-        (void)values; (void)nValues;                                                                  \
-        ENTER(c, "fmi3Get" #Name);                                                                    \
-        if (nvr) {                                                                                    \
-            logf_(s, fmi3Error, "fmi3Get" #Name ": value reference %u is unknown: this FMU has no "  \
-                  #Name " variables", (unsigned)vr[0]);                                               \
-            st = fmi3Error;                                                                           \
-        }                                                                                             \
-        LEAVE();                                                                                      \
-    }                                                                                                 \
-    fmi3Status fmi3Set##Name(fmi3Instance c, const fmi3ValueReference vr[], size_t nvr,               \
-                             const CType values[], size_t nValues)                                    \
-    {                                                                                                 \
-        (void)values; (void)nValues;                                                                  \
-        ENTER(c, "fmi3Set" #Name);                                                                    \
-        if (nvr) {                                                                                    \
-            logf_(s, fmi3Error, "fmi3Set" #Name ": value reference %u is unknown: this FMU has no "  \
-                  #Name " variables", (unsigned)vr[0]);                                               \
-            st = fmi3Error;                                                                           \
-        }                                                                                             \
-        LEAVE();                                                                                      \
-    }
-NO_TYPE(Float32, fmi3Float32)
-NO_TYPE(Int8, fmi3Int8)
-NO_TYPE(UInt8, fmi3UInt8)
-NO_TYPE(Int16, fmi3Int16)
-NO_TYPE(UInt16, fmi3UInt16)
-NO_TYPE(UInt32, fmi3UInt32)
-NO_TYPE(Int64, fmi3Int64)
-NO_TYPE(UInt64, fmi3UInt64)
-
-fmi3Status fmi3GetBinary(fmi3Instance c, const fmi3ValueReference vr[], size_t nvr, size_t valueSizes[],
-                         fmi3Binary values[], size_t nValues)
-{
-    (void)valueSizes; (void)values; (void)nValues;
-    ENTER(c, "fmi3GetBinary");
-    if (nvr) {
-        logf_(s, fmi3Error, "fmi3GetBinary: value reference %u is unknown: this FMU has no Binary variables",
-              (unsigned)vr[0]);
-        st = fmi3Error;
-    }
-    LEAVE();
-}
-
-fmi3Status fmi3SetBinary(fmi3Instance c, const fmi3ValueReference vr[], size_t nvr, const size_t valueSizes[],
-                         const fmi3Binary values[], size_t nValues)
-{
-    (void)valueSizes; (void)values; (void)nValues;
-    ENTER(c, "fmi3SetBinary");
-    if (nvr) {
-        logf_(s, fmi3Error, "fmi3SetBinary: value reference %u is unknown: this FMU has no Binary variables",
-              (unsigned)vr[0]);
-        st = fmi3Error;
     }
     LEAVE();
 }
@@ -784,7 +380,7 @@ fmi3Status fmi3DoStep(fmi3Instance c, fmi3Float64 t, fmi3Float64 h, fmi3Boolean 
     PyObject* res = pt && ph ? py.CallFunctionObjArgs(s->step, pt, ph, NULL) : NULL;
     int done = 0;
     if (!res) {
-        py_failure(s, call_);
+        ftm3_py_failure(s, call_);
         st = fmi3Error;
     } else if (!py.ObjectIsTrue(res)) {
         st = fmi3Discard;  /* as the FMI 2.0 edition: the worst logged status decides (error, discard) */
@@ -796,206 +392,3 @@ fmi3Status fmi3DoStep(fmi3Instance c, fmi3Float64 t, fmi3Float64 h, fmi3Boolean 
     for (int i = 0; i < 3; i++) if (o[i]) py.DecRef(o[i]);
     LEAVE();
 }
-
-fmi3Status fmi3EnterStepMode(fmi3Instance c)
-{
-    ENTER(c, "fmi3EnterStepMode");
-    logf_(s, fmi3Error, "fmi3EnterStepMode: this FMU has no event mode; it is in step mode after "
-          "fmi3ExitInitializationMode");
-    st = fmi3Error;
-    LEAVE();
-}
-
-/* ---------------------------------------------------------------------------- FMU state */
-fmi3Status fmi3GetFMUState(fmi3Instance c, fmi3FMUState* FMUState)
-{
-    ENTER(c, "fmi3GetFMUState");
-    if (!FMUState) {
-        logf_(s, fmi3Error, "fmi3GetFMUState: FMUState is NULL");
-        st = fmi3Error;
-    } else {
-        PyObject* obj = py.CallMethod(s->inst, "get_state", NULL);
-        if (!obj) {
-            py_failure(s, call_);
-            st = fmi3Error;
-        } else {
-            State* old = (State*)*FMUState;
-            if (old && old->magic == STATE_MAGIC) {  /* FMI 3.0: overwrite a given state */
-                py.DecRef(old->obj);
-                old->obj = obj;
-            } else {
-                State* ns = (State*)malloc(sizeof(State));
-                if (!ns) {
-                    py.DecRef(obj);
-                    st = fmi3Error;
-                } else {
-                    ns->magic = STATE_MAGIC;
-                    ns->obj = obj;
-                    *FMUState = ns;
-                }
-            }
-        }
-    }
-    LEAVE();
-}
-
-static State* state_of(Inst* s, fmi3FMUState FMUState, const char* call)
-{
-    State* x = (State*)FMUState;
-    if (!x || x->magic != STATE_MAGIC) {
-        logf_(s, fmi3Error, "%s: FMUState is not a state of this FMU (NULL or freed)", call);
-        return NULL;
-    }
-    return x;
-}
-
-fmi3Status fmi3SetFMUState(fmi3Instance c, fmi3FMUState FMUState)
-{
-    ENTER(c, "fmi3SetFMUState");
-    State* x = state_of(s, FMUState, call_);
-    if (!x) st = fmi3Error;
-    else st = call_void(s, call_, py.CallMethod(s->inst, "set_state", "O", x->obj));
-    LEAVE();
-}
-
-fmi3Status fmi3FreeFMUState(fmi3Instance c, fmi3FMUState* FMUState)
-{
-    ENTER(c, "fmi3FreeFMUState");
-    if (FMUState && *FMUState) {
-        State* x = state_of(s, *FMUState, call_);
-        if (!x) st = fmi3Error;
-        else {
-            x->magic = 0;
-            py.DecRef(x->obj);
-            free(x);
-            *FMUState = NULL;
-        }
-    }
-    LEAVE();
-}
-
-static PyObject* serialized(Inst* s, fmi3FMUState FMUState, const char* call)
-{
-    State* x = state_of(s, FMUState, call);
-    if (!x) return NULL;
-    PyObject* b = py.CallMethod(s->inst, "serialize", "O", x->obj);
-    if (!b) py_failure(s, call);
-    else if (b == py.None) { py.DecRef(b); b = NULL; }
-    return b;
-}
-
-fmi3Status fmi3SerializedFMUStateSize(fmi3Instance c, fmi3FMUState FMUState, size_t* size)
-{
-    ENTER(c, "fmi3SerializedFMUStateSize");
-    PyObject* b = serialized(s, FMUState, call_);
-    if (!b || !size) st = fmi3Error;
-    else *size = (size_t)py.BytesSize(b);
-    if (b) py.DecRef(b);
-    LEAVE();
-}
-
-fmi3Status fmi3SerializeFMUState(fmi3Instance c, fmi3FMUState FMUState, fmi3Byte serializedState[], size_t size)
-{
-    ENTER(c, "fmi3SerializeFMUState");
-    PyObject* b = serialized(s, FMUState, call_);
-    if (!b) st = fmi3Error;
-    else if ((size_t)py.BytesSize(b) > size) {
-        logf_(s, fmi3Error, "fmi3SerializeFMUState: size = %zu is too small: the state takes %zd bytes "
-              "(fmi3SerializedFMUStateSize)", size, py.BytesSize(b));
-        st = fmi3Error;
-    } else memcpy(serializedState, py.BytesAsString(b), (size_t)py.BytesSize(b));
-    if (b) py.DecRef(b);
-    LEAVE();
-}
-
-fmi3Status fmi3DeserializeFMUState(fmi3Instance c, const fmi3Byte serializedState[], size_t size,
-                                   fmi3FMUState* FMUState)
-{
-    ENTER(c, "fmi3DeserializeFMUState");
-    PyObject* b = py.BytesFromStringAndSize((const char*)serializedState, (ptrdiff_t)size);
-    PyObject* obj = b ? py.CallMethod(s->inst, "deserialize", "O", b) : NULL;
-    if (b) py.DecRef(b);
-    if (!obj) {
-        py_failure(s, call_);
-        st = fmi3Error;
-    } else if (obj == py.None || !FMUState) {
-        py.DecRef(obj);
-        st = fmi3Error;
-    } else {
-        State* ns = (State*)malloc(sizeof(State));
-        if (!ns) { py.DecRef(obj); st = fmi3Error; }
-        else { ns->magic = STATE_MAGIC; ns->obj = obj; *FMUState = ns; }
-    }
-    LEAVE();
-}
-
-/* --------------------------------------------------- what this FMU does not declare it can do */
-#define UNSUPPORTED(call, why)  { ENTER(c, call); logf_(s, fmi3Error, call ": " why); st = fmi3Error; LEAVE(); }
-#define NO_CAP "this FMU does not provide it (see its modelDescription.xml)"
-
-fmi3Status fmi3GetNumberOfVariableDependencies(fmi3Instance c, fmi3ValueReference v, size_t* n)
-{ (void)v; (void)n; UNSUPPORTED("fmi3GetNumberOfVariableDependencies", "the dependencies are in the modelDescription.xml") }
-fmi3Status fmi3GetVariableDependencies(fmi3Instance c, fmi3ValueReference d, size_t e[], fmi3ValueReference i[],
-                                       size_t ei[], fmi3DependencyKind k[], size_t n)
-{ (void)d; (void)e; (void)i; (void)ei; (void)k; (void)n; UNSUPPORTED("fmi3GetVariableDependencies", "the dependencies are in the modelDescription.xml") }
-fmi3Status fmi3GetDirectionalDerivative(fmi3Instance c, const fmi3ValueReference u[], size_t nu,
-                                        const fmi3ValueReference k[], size_t nk, const fmi3Float64 seed[], size_t ns,
-                                        fmi3Float64 sens[], size_t nsens)
-{ (void)u; (void)nu; (void)k; (void)nk; (void)seed; (void)ns; (void)sens; (void)nsens; UNSUPPORTED("fmi3GetDirectionalDerivative", NO_CAP) }
-fmi3Status fmi3GetAdjointDerivative(fmi3Instance c, const fmi3ValueReference u[], size_t nu,
-                                    const fmi3ValueReference k[], size_t nk, const fmi3Float64 seed[], size_t ns,
-                                    fmi3Float64 sens[], size_t nsens)
-{ (void)u; (void)nu; (void)k; (void)nk; (void)seed; (void)ns; (void)sens; (void)nsens; UNSUPPORTED("fmi3GetAdjointDerivative", NO_CAP) }
-fmi3Status fmi3EnterConfigurationMode(fmi3Instance c) UNSUPPORTED("fmi3EnterConfigurationMode", "this FMU has no structural parameters")
-fmi3Status fmi3ExitConfigurationMode(fmi3Instance c) UNSUPPORTED("fmi3ExitConfigurationMode", "this FMU has no structural parameters")
-fmi3Status fmi3GetClock(fmi3Instance c, const fmi3ValueReference vr[], size_t n, fmi3Clock v[])
-{ (void)vr; (void)n; (void)v; UNSUPPORTED("fmi3GetClock", "this FMU has no clocks") }
-fmi3Status fmi3SetClock(fmi3Instance c, const fmi3ValueReference vr[], size_t n, const fmi3Clock v[])
-{ (void)vr; (void)n; (void)v; UNSUPPORTED("fmi3SetClock", "this FMU has no clocks") }
-fmi3Status fmi3GetIntervalDecimal(fmi3Instance c, const fmi3ValueReference vr[], size_t n, fmi3Float64 i[],
-                                  fmi3IntervalQualifier q[])
-{ (void)vr; (void)n; (void)i; (void)q; UNSUPPORTED("fmi3GetIntervalDecimal", "this FMU has no clocks") }
-fmi3Status fmi3GetIntervalFraction(fmi3Instance c, const fmi3ValueReference vr[], size_t n, fmi3UInt64 a[],
-                                   fmi3UInt64 b[], fmi3IntervalQualifier q[])
-{ (void)vr; (void)n; (void)a; (void)b; (void)q; UNSUPPORTED("fmi3GetIntervalFraction", "this FMU has no clocks") }
-fmi3Status fmi3GetShiftDecimal(fmi3Instance c, const fmi3ValueReference vr[], size_t n, fmi3Float64 s_[])
-{ (void)vr; (void)n; (void)s_; UNSUPPORTED("fmi3GetShiftDecimal", "this FMU has no clocks") }
-fmi3Status fmi3GetShiftFraction(fmi3Instance c, const fmi3ValueReference vr[], size_t n, fmi3UInt64 a[], fmi3UInt64 b[])
-{ (void)vr; (void)n; (void)a; (void)b; UNSUPPORTED("fmi3GetShiftFraction", "this FMU has no clocks") }
-fmi3Status fmi3SetIntervalDecimal(fmi3Instance c, const fmi3ValueReference vr[], size_t n, const fmi3Float64 i[])
-{ (void)vr; (void)n; (void)i; UNSUPPORTED("fmi3SetIntervalDecimal", "this FMU has no clocks") }
-fmi3Status fmi3SetIntervalFraction(fmi3Instance c, const fmi3ValueReference vr[], size_t n, const fmi3UInt64 a[],
-                                   const fmi3UInt64 b[])
-{ (void)vr; (void)n; (void)a; (void)b; UNSUPPORTED("fmi3SetIntervalFraction", "this FMU has no clocks") }
-fmi3Status fmi3SetShiftDecimal(fmi3Instance c, const fmi3ValueReference vr[], size_t n, const fmi3Float64 s_[])
-{ (void)vr; (void)n; (void)s_; UNSUPPORTED("fmi3SetShiftDecimal", "this FMU has no clocks") }
-fmi3Status fmi3SetShiftFraction(fmi3Instance c, const fmi3ValueReference vr[], size_t n, const fmi3UInt64 a[],
-                                const fmi3UInt64 b[])
-{ (void)vr; (void)n; (void)a; (void)b; UNSUPPORTED("fmi3SetShiftFraction", "this FMU has no clocks") }
-fmi3Status fmi3EvaluateDiscreteStates(fmi3Instance c) UNSUPPORTED("fmi3EvaluateDiscreteStates", "this FMU has no event mode")
-fmi3Status fmi3UpdateDiscreteStates(fmi3Instance c, fmi3Boolean* a, fmi3Boolean* b, fmi3Boolean* d, fmi3Boolean* e,
-                                    fmi3Boolean* f, fmi3Float64* t)
-{ (void)a; (void)b; (void)d; (void)e; (void)f; (void)t; UNSUPPORTED("fmi3UpdateDiscreteStates", "this FMU has no event mode") }
-fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance c) UNSUPPORTED("fmi3EnterContinuousTimeMode", "this FMU implements co-simulation only")
-fmi3Status fmi3CompletedIntegratorStep(fmi3Instance c, fmi3Boolean n, fmi3Boolean* e, fmi3Boolean* t)
-{ (void)n; (void)e; (void)t; UNSUPPORTED("fmi3CompletedIntegratorStep", "this FMU implements co-simulation only") }
-fmi3Status fmi3SetTime(fmi3Instance c, fmi3Float64 t) { (void)t; UNSUPPORTED("fmi3SetTime", "this FMU implements co-simulation only") }
-fmi3Status fmi3SetContinuousStates(fmi3Instance c, const fmi3Float64 x[], size_t n)
-{ (void)x; (void)n; UNSUPPORTED("fmi3SetContinuousStates", "this FMU implements co-simulation only") }
-fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance c, fmi3Float64 d[], size_t n)
-{ (void)d; (void)n; UNSUPPORTED("fmi3GetContinuousStateDerivatives", "this FMU implements co-simulation only") }
-fmi3Status fmi3GetEventIndicators(fmi3Instance c, fmi3Float64 e[], size_t n)
-{ (void)e; (void)n; UNSUPPORTED("fmi3GetEventIndicators", "this FMU implements co-simulation only") }
-fmi3Status fmi3GetContinuousStates(fmi3Instance c, fmi3Float64 x[], size_t n)
-{ (void)x; (void)n; UNSUPPORTED("fmi3GetContinuousStates", "this FMU implements co-simulation only") }
-fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance c, fmi3Float64 x[], size_t n)
-{ (void)x; (void)n; UNSUPPORTED("fmi3GetNominalsOfContinuousStates", "this FMU implements co-simulation only") }
-fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance c, size_t* n)
-{ (void)n; UNSUPPORTED("fmi3GetNumberOfEventIndicators", "this FMU implements co-simulation only") }
-fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance c, size_t* n)
-{ (void)n; UNSUPPORTED("fmi3GetNumberOfContinuousStates", "this FMU implements co-simulation only") }
-fmi3Status fmi3GetOutputDerivatives(fmi3Instance c, const fmi3ValueReference vr[], size_t n, const fmi3Int32 o[],
-                                    fmi3Float64 v[], size_t nv)
-{ (void)vr; (void)n; (void)o; (void)v; (void)nv; UNSUPPORTED("fmi3GetOutputDerivatives", NO_CAP) }
-fmi3Status fmi3ActivateModelPartition(fmi3Instance c, fmi3ValueReference r, fmi3Float64 t)
-{ (void)r; (void)t; UNSUPPORTED("fmi3ActivateModelPartition", "this FMU implements co-simulation only") }

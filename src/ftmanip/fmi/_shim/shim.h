@@ -15,7 +15,8 @@
  *
  * Files named fmiN_*.c belong to FMI N.0; the others know no FMI version.  The FMI 2.0 library is
  * the fmi2_*.c files and the neutral ones (setup.py); a front end for another FMI version
- * (fmi3_*.c) reuses the neutral files and the first part of this header.  The FMI 2.0 part below
+ * (fmi3_*.c, the FMI 3.0 front end: its private header fmi3_front.h says which file does what)
+ * reuses the neutral files and the first part of this header.  The FMI 2.0 part below
  * is seen by files that include fmi2Functions.h before this header.  Only the FMI functions are
  * exported (-fvisibility=hidden): what is declared here stays inside the library.
  */
@@ -108,7 +109,7 @@ struct ftm_cpython {
     int (*ListSetItem)(PyObject*, ptrdiff_t, PyObject*);
     int (*ObjectSetAttr)(PyObject*, PyObject*, PyObject*);
     PyObject* (*UnicodeFromString)(const char*);
-    /* used by the FMI 3.0 front end (fmi3_front.c) */
+    /* used by the FMI 3.0 front end (fmi3_*.c) */
     PyObject* (*CallMethod)(PyObject*, const char*, const char*, ...);
     PyObject* (*CallFunction)(PyObject*, const char*, ...);
     PyObject* (*TupleGetItem)(PyObject*, ptrdiff_t);
