@@ -25,8 +25,9 @@ fails fmi3Instantiate... with one line logged):
    (the slave's bound ``do_step``) and the methods below; none raises.  A request for Float64
    variables that lie one after the other in the table goes to the slave's ``get_span`` /
    ``set_span`` (ftmanip.fmi.handover's contract), any other to ``get_float64`` / ``set_float64``.
-3. ``drain()`` -> list of (status, category, message) with the FMI 2.0 function names turned into
-   their FMI 3.0 names, and the queue emptied.
+3. ``drain()`` -> list of (status, category, message), and the queue emptied.  The messages name
+   the FMI 3.0 functions: the Instance gives its slave ``fmi_calls = FMI3_CALLS``
+   (:mod:`ftmanip.fmi.slave`, beside the FMI 2.0 names), so the slave words them for FMI 3.0.
 """
 from __future__ import annotations
 
@@ -40,20 +41,6 @@ FMI3_CONTRACT = 1
 
 # FtSlave row types as FMI 3.0 types
 FMI3_TYPES = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean", "String": "String"}
-
-# what the FtSlave's messages call the functions, as the FMI 3.0 edition's importer knows them
-_RENAMES = (
-    ("fmi2SetupExperiment: startTime", "fmi3EnterInitializationMode: startTime"),
-    ("fmi2SetupExperiment: stopTime", "fmi3EnterInitializationMode: stopTime"),
-    ("fmi2EnterInitializationMode", "fmi3EnterInitializationMode"),
-    ("fmi2ExitInitializationMode", "fmi3ExitInitializationMode"),
-    ("fmi2SetReal", "fmi3SetFloat64"), ("fmi2GetReal", "fmi3GetFloat64"),
-    ("fmi2SetInteger", "fmi3SetInt32"), ("fmi2GetInteger", "fmi3GetInt32"),
-    ("fmi2SetBoolean", "fmi3SetBoolean"), ("fmi2GetBoolean", "fmi3GetBoolean"),
-    ("fmi2SetString", "fmi3SetString"), ("fmi2GetString", "fmi3GetString"),
-    ("fmi2GetFMUstate", "fmi3GetFMUState"), ("fmi2SetFMUstate", "fmi3SetFMUState"),
-    ("fmi2Set", "fmi3Set"), ("fmi2Get", "fmi3Get"),
-)
 
 
 class Array:
@@ -127,13 +114,6 @@ def instantiate(module, instance_name: str, resources: str):
         return None, f"{type(exc).__name__}: {exc}"
 
 
-def _fmi3_message(msg: str) -> str:
-    if "fmi2" in msg:
-        for old, new in _RENAMES:
-            msg = msg.replace(old, new)
-    return msg
-
-
 class Instance:
     """An FtSlave behind the FMI 3.0 API (see the module docstring)."""
 
@@ -146,9 +126,11 @@ class Instance:
 
     def _new(self):
         from . import handover
+        from .slave import FMI3_CALLS
 
         slave = self._cls(instance_name=self._name, resources=self._resources, visible=False)
         handover.take_pending()
+        slave.fmi_calls = FMI3_CALLS  # its messages name the FMI 3.0 functions
         self.slave = slave
         spec = slave.spec()
         self._spec = spec
@@ -172,7 +154,7 @@ class Instance:
     # --------------------------------------------------------------------------- messages
     def drain(self) -> list:
         q = self.queue
-        out = [(int(m.status), m.category, _fmi3_message(m.msg)) for m in q]
+        out = [(int(m.status), m.category, m.msg) for m in q]
         del q[:]
         return out
 

@@ -52,10 +52,35 @@ from .units import JOINT_UNITS, UNITS
 from .variables import Var, check_range, joints, pairwise, span, vec
 
 __all__ = ["FtSlave", "Var", "vec", "joints", "pairwise", "span", "check_range", "JOINT_UNITS", "UNITS",
-           "Fmi2Status"]
+           "Fmi2Status", "FMI2_CALLS", "FMI3_CALLS"]
 
 _ISFINITE = math.isfinite
 _INF = math.inf
+
+# The FMI calls the slave's messages name, by role, as each FMI version's API names them: an FtSlave
+# words its messages for FMI 2.0 (``fmi_calls``); ftmanip.fmi.fmi3.Instance gives the slave of an
+# FMI 3.0 edition FMI3_CALLS, so that its messages name the FMI 3.0 calls (where FMI 3.0 has no
+# fmi2SetupExperiment, its arguments come with fmi3EnterInitializationMode).
+FMI2_CALLS = {
+    "setup_experiment": "fmi2SetupExperiment",
+    "enter_initialization_mode": "fmi2EnterInitializationMode",
+    "exit_initialization_mode": "fmi2ExitInitializationMode",
+    "get_Real": "fmi2GetReal", "set_Real": "fmi2SetReal",
+    "get_Integer": "fmi2GetInteger", "set_Integer": "fmi2SetInteger",
+    "get_Boolean": "fmi2GetBoolean", "set_Boolean": "fmi2SetBoolean",
+    "get_String": "fmi2GetString", "set_String": "fmi2SetString",
+    "get_state": "fmi2GetFMUstate", "set_state": "fmi2SetFMUstate",
+}
+FMI3_CALLS = {
+    "setup_experiment": "fmi3EnterInitializationMode",
+    "enter_initialization_mode": "fmi3EnterInitializationMode",
+    "exit_initialization_mode": "fmi3ExitInitializationMode",
+    "get_Real": "fmi3GetFloat64", "set_Real": "fmi3SetFloat64",
+    "get_Integer": "fmi3GetInt32", "set_Integer": "fmi3SetInt32",
+    "get_Boolean": "fmi3GetBoolean", "set_Boolean": "fmi3SetBoolean",
+    "get_String": "fmi3GetString", "set_String": "fmi3SetString",
+    "get_state": "fmi3GetFMUState", "set_state": "fmi3SetFMUState",
+}
 
 
 class FtSlave(Fmi2Slave):
@@ -92,7 +117,8 @@ class FtSlave(Fmi2Slave):
       self.outputs_stale  True when an input or the time changed since the outputs were last
                     computed (a step() that needs the outputs of t_k computes them first)
     The status shim's native contract (ftmanip.fmi.handover) also uses native_contract,
-    has_computed_outputs, direct_masks, get_span and set_span.
+    has_computed_outputs, direct_masks, get_span and set_span.  ``fmi_calls`` (FMI2_CALLS, or
+    FMI3_CALLS in an FMI 3.0 edition) names the FMI calls in the slave's messages.
     """
 
     VARIABLES: List[Any] = []
@@ -108,7 +134,7 @@ class FtSlave(Fmi2Slave):
     __slots__ = ("VR", "values", "_spec", "_phase", "_time", "outputs_stale", "_unchecked",
                  "_set_up", "has_computed_outputs", "_refreshed", "_lazy", "_lazy_dirty", "_out_get",
                  "_refresh_get", "_lazy_get", "_real", "_set_real_ok", "_spans",
-                 "direct_masks")
+                 "direct_masks", "fmi_calls")
 
     # ------------------------------------------------------------------ class-level machinery
     @classmethod
@@ -142,6 +168,7 @@ class FtSlave(Fmi2Slave):
         self._set_real_ok = spec.settable["Real"]
         self._spans = spec.spans
         self.direct_masks = spec.direct
+        self.fmi_calls = FMI2_CALLS
         values = self.values
         # keep pythonfmu's registry populated (not used on the hot path)
         for i, r in enumerate(spec.rows):
@@ -198,10 +225,11 @@ class FtSlave(Fmi2Slave):
         except Exception:  # noqa: BLE001 - never let an exception reach the C++ wrapper
             self._time = 0.0
         if not _ISFINITE(self._time):
-            self._fail(f"fmi2SetupExperiment: startTime = {start_time!r} is out of range: must be finite")
+            self._fail(f"{self.fmi_calls['setup_experiment']}: startTime = {start_time!r} is out of range: "
+                       "must be finite")
         elif stop_time is not None and not stop_time >= self._time:
-            self._fail(f"fmi2SetupExperiment: stopTime = {stop_time!r} is out of range: must be >= startTime "
-                       f"= {self._time!r}")
+            self._fail(f"{self.fmi_calls['setup_experiment']}: stopTime = {stop_time!r} is out of range: "
+                       f"must be >= startTime = {self._time!r}")
 
     def enter_initialization_mode(self):
         if self._phase == 0:
@@ -255,7 +283,8 @@ class FtSlave(Fmi2Slave):
         t = self._time
         if current_time != t and not abs(current_time - t) <= 1e-9 * max(1.0, abs(t)):
             return self._fail(f"doStep: currentCommunicationPoint = {current_time!r} is not the FMU's time {t!r} "
-                              "(FMI 2.0: each step starts where the last one ended; use fmi2SetFMUstate to go back)")
+                              "(FMI 2.0: each step starts where the last one ended; use "
+                              f"{self.fmi_calls['set_state']} to go back)")
         if self._phase != 2 or self._unchecked:
             return self._do_step_checked(current_time, step_size)
         try:
@@ -293,9 +322,10 @@ class FtSlave(Fmi2Slave):
     def _not_stepping(self, t) -> bool:
         p = self._phase
         if p in (0, 1):
+            calls = self.fmi_calls
             self.log(f"doStep at t={t!r} called before initialization finished "
-                     f"(state: {self._PHASE_NAMES[p]}); call fmi2EnterInitializationMode and "
-                     f"fmi2ExitInitializationMode first", Fmi2Status.error)
+                     f"(state: {self._PHASE_NAMES[p]}); call {calls['enter_initialization_mode']} and "
+                     f"{calls['exit_initialization_mode']} first", Fmi2Status.error)
         elif p == 3:
             self.log(f"doStep at t={t!r} refused: the instance is in error state (see earlier messages); "
                      f"reset or free it", Fmi2Status.error)
@@ -315,7 +345,7 @@ class FtSlave(Fmi2Slave):
                 return [v[i] for i in vrs]
         except Exception:  # noqa: BLE001
             pass
-        self.log(f"fmi2GetReal: {self._why_not('Real', vrs)}", Fmi2Status.error)
+        self.log(f"{self.fmi_calls['get_Real']}: {self._why_not('Real', vrs)}", Fmi2Status.error)
         return [math.nan] * len(vrs)
 
     def _why_not(self, typ: str, vrs) -> str:
@@ -395,18 +425,19 @@ class FtSlave(Fmi2Slave):
         phase = self._phase if self._phase < 3 else 2
         ok = spec.settable[typ][phase]
         v = self.values
+        calls = self.fmi_calls
         for i, x in zip(vrs, values):
             if i in ok:
                 v[i] = x
             elif not (isinstance(i, int) and 0 <= i < len(spec.rows)):
-                self.log(f"fmi2Set{typ}: value reference {i} is unknown (this FMU has 0 to {len(spec.rows) - 1})",
-                         Fmi2Status.error)
+                self.log(f"{calls['set_' + typ]}: value reference {i} is unknown (this FMU has 0 to "
+                         f"{len(spec.rows) - 1})", Fmi2Status.error)
             elif spec.rows[i].type != typ:
-                self.log(f"fmi2Set{typ}: {spec.rows[i].name} is of type {spec.rows[i].type}; set it with "
-                         f"fmi2Set{spec.rows[i].type}", Fmi2Status.error)
+                self.log(f"{calls['set_' + typ]}: {spec.rows[i].name} is of type {spec.rows[i].type}; set it with "
+                         f"{calls['set_' + spec.rows[i].type]}", Fmi2Status.error)
             else:
                 r = spec.rows[i]
-                self.log(f"fmi2Set{typ}: {r.name} ({r.causality}) cannot be set in state "
+                self.log(f"{calls['set_' + typ]}: {r.name} ({r.causality}) cannot be set in state "
                          f"{self._PHASE_NAMES[self._phase]}", Fmi2Status.error)
         self.outputs_stale = self.has_computed_outputs
         self._unchecked = True
@@ -418,7 +449,7 @@ class FtSlave(Fmi2Slave):
                 return [conv(v[i]) for i in vrs]
         except Exception:  # noqa: BLE001
             pass
-        self.log(f"fmi2Get{typ}: {self._why_not(typ, vrs)}", Fmi2Status.error)
+        self.log(f"{self.fmi_calls['get_' + typ]}: {self._why_not(typ, vrs)}", Fmi2Status.error)
         return [conv(0)] * len(vrs)
 
     def get_integer(self, vrs):
@@ -445,14 +476,14 @@ class FtSlave(Fmi2Slave):
         try:
             return fmu_state.capture(self)
         except Exception:  # noqa: BLE001
-            self.log(f"fmi2GetFMUstate failed: {_describe()}", Fmi2Status.error)
+            self.log(f"{self.fmi_calls['get_state']} failed: {_describe()}", Fmi2Status.error)
             return {"invalid": True}
 
     def _set_fmu_state(self, state: Dict[str, Any]):
         try:
             fmu_state.restore(self, state)
         except Exception:  # noqa: BLE001
-            self.log(f"fmi2SetFMUstate failed: {_describe()}", Fmi2Status.error)
+            self.log(f"{self.fmi_calls['set_state']} failed: {_describe()}", Fmi2Status.error)
 
     _fmu_state_to_bytes = staticmethod(fmu_state.to_bytes)
     _fmu_state_from_bytes = staticmethod(fmu_state.from_bytes)
