@@ -423,3 +423,36 @@ def test_ecos_cli_on_the_fmi3_ssp_agrees_with_our_jacobi_or_shows_its_own_error(
     got = read_csv(str(tmp_path / "Manipulator_corrected.csv"))
     for j in (1, 2, 3):
         np.testing.assert_allclose(got["plant::x"][:, j - 1], ours[f"plant.x[{j}]"], rtol=0, atol=1e-10)
+
+
+def test_each_fmi_version_words_its_own_messages(tmp_path):
+    """The slave takes the FMI calls its messages name from its version's table (slave.FMI2_CALLS,
+    or FMI3_CALLS behind ftmanip.fmi.fmi3.Instance): the same roles, each an API name of its version,
+    and the FMI 3.0 Instance's messages name FMI 3.0 calls only, with no rewriting of FMI 2.0 text."""
+    from ftmanip.fmi import fmi3, slave
+    from ftmanip.fmi.build3 import slave_class
+
+    assert slave.FMI2_CALLS.keys() == slave.FMI3_CALLS.keys()
+    assert all(n.startswith("fmi2") for n in slave.FMI2_CALLS.values())
+    assert all(n.startswith("fmi3") for n in slave.FMI3_CALLS.values())
+    assert not hasattr(fmi3, "_RENAMES")
+    cls = slave_class(fmu_dir() / "Manipulator3DOF" / "Manipulator3DOF.py")
+    two = cls(instance_name="two", resources=str(tmp_path), visible=False)
+    three = fmi3.Instance(cls, "three", str(tmp_path))
+    assert two.fmi_calls is slave.FMI2_CALLS and three.slave.fmi_calls is slave.FMI3_CALLS
+    for s in (two, three.slave):
+        s.do_step(0.0, 0.1)
+        s.setup_experiment(math.nan)
+        s.get_real([999])
+    msgs2 = [m.msg for m in two.log_queue]
+    msgs3 = [m for _, _, m in three.drain()]
+    assert msgs2 == ["doStep at t=0.0 called before initialization finished (state: instantiated); call "
+                     "fmi2EnterInitializationMode and fmi2ExitInitializationMode first",
+                     "fmi2SetupExperiment: startTime = nan is out of range: must be finite",
+                     "fmi2GetReal: value reference(s) [999] unknown (this FMU has 0 to "
+                     f"{len(cls.spec().rows) - 1})"]
+    assert msgs3 == ["doStep at t=0.0 called before initialization finished (state: instantiated); call "
+                     "fmi3EnterInitializationMode and fmi3ExitInitializationMode first",
+                     "fmi3EnterInitializationMode: startTime = nan is out of range: must be finite",
+                     "fmi3GetFloat64: value reference(s) [999] unknown (this FMU has 0 to "
+                     f"{len(cls.spec().rows) - 1})"]
