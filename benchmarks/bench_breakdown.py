@@ -18,12 +18,13 @@ import sys
 CHILD = r"""
 import gc, json, sys, time
 from ftmanip import layout
-from ftmanip.master.algorithm import FixedStepAlgorithm, Slave
+from ftmanip.master.adapters import Slave2
+from ftmanip.master.algorithm import FixedStepAlgorithm
 from ftmanip.master.recorder import OutputRecorder
 from ftmanip.master.system import load_ssp
 H, N, EVERY = 1e-4, 30000, 10
 system = load_ssp(layout.ssp_dir() / "Manipulator_corrected.ssp")
-slaves = {n: Slave(c, connected={x.src_var for x in system.connections if x.src == n})
+slaves = {n: Slave2(c, connected={x.src_var for x in system.connections if x.src == n})
           for n, c in system.components.items()}
 for s in slaves.values():
     s.initialize(0.0, 10.0)

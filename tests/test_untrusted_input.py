@@ -307,15 +307,15 @@ def test_really_full_disk_keeps_the_previous_file(work):
 
 
 def test_ctrl_c_during_instantiation_exits_130(work, monkeypatch, capsys):
-    from ftmanip.master import algorithm
+    from ftmanip.master import adapters
 
-    real = algorithm.Slave.__init__
+    real = adapters.Slave2.__init__
 
     def init(self, *a, **k):
         os.kill(os.getpid(), signal.SIGINT)  # arrives while the FMU is being instantiated
         real(self, *a, **k)
 
-    monkeypatch.setattr(algorithm.Slave, "__init__", init)
+    monkeypatch.setattr(adapters.Slave2, "__init__", init)
     code = _cli(work, monkeypatch, "run", "--output", "out.csv", "--stop-time", "0.05")
     assert code == 130
     err = capsys.readouterr().err.strip()
@@ -418,12 +418,12 @@ def _signal_at(monkeypatch, obj, name, sig, when=lambda *a: True):
 @pytest.mark.parametrize("sig, code", STOPS)
 @pytest.mark.parametrize("moment", ["after the last step", "during teardown"])
 def test_signal_after_the_last_step_or_in_teardown(work, monkeypatch, capsys, sig, code, moment):
-    from ftmanip.master import algorithm
+    from ftmanip.master import adapters, algorithm
 
     if moment == "after the last step":  # the last point: outputs only, after every step
         _signal_at(monkeypatch, algorithm.FixedStepAlgorithm, "communicate", sig, lambda t, *a: t >= 0.05 - 1e-9)
     else:
-        _signal_at(monkeypatch, algorithm.Slave, "free", sig)
+        _signal_at(monkeypatch, adapters.Slave2, "free", sig)
     code_ = _cli(work, monkeypatch, "run", "--output", "out.csv", "--stop-time", "0.05")
     err = capsys.readouterr().err.strip()
     assert code_ == code, err

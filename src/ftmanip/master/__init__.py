@@ -1,6 +1,7 @@
-"""The ftmanip co-simulation master: system loader, stepping algorithm and recorders."""
+"""The ftmanip co-simulation master: system loader, FMU adapters, stepping algorithm and recorders."""
 
-from .algorithm import ALGORITHMS, GAUSS_SEIDEL, JACOBI, FixedStepAlgorithm, FMUError, dependency_order
+from .adapters import FMUError
+from .algorithm import ALGORITHMS, GAUSS_SEIDEL, JACOBI, FixedStepAlgorithm, dependency_order
 from .overrides import Override, parse_set, read_set_file
 from .run import RunStopped, default_ssp, describe, simulate
 from .system import SystemError_, load_ssp

@@ -1,5 +1,5 @@
-"""Run an SSP with the ftmanip master: load (system.py), step (algorithm.py), record
-(recorder.py)."""
+"""Run an SSP with the ftmanip master: load (system.py), instantiate (adapters), step
+(algorithm.py), record (recorder.py)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,8 @@ from pathlib import Path
 from ..interrupt import Deferred, name as signal_name
 from ..progress import Progress
 from ..validation import check_recording, positive, sampling
-from .algorithm import GAUSS_SEIDEL, FixedStepAlgorithm, FMUError, dependency_order, slave_for
+from .adapters import FMUError, slave_for
+from .algorithm import GAUSS_SEIDEL, FixedStepAlgorithm, dependency_order
 from .recorder import OutputRecorder
 from .system import load_ssp
 
