@@ -9,9 +9,9 @@ x(t_k)); then the remaining inputs are set (the plant's u(t_k)) and every compon
 direct feedthrough).
 
 The hot path calls the FMUs' functions directly (the adapters' raw functions) with value-reference
-and value arrays built once, and checks the status itself (fmpy's wrappers allocate arrays on every call).  The
-points run as programs of FMI calls and copies in C (kernel.py: one program for recorded points,
-one for the others) when a C compiler is there, else the same calls from Python.
+and value arrays built once, and checks the status itself (fmpy's wrappers allocate arrays on
+every call).  The points run as programs of FMI calls and copies in C (kernel.py: one program for
+recorded points, one for the others) when a C compiler is there, else the same calls from Python.
 """
 
 from __future__ import annotations

@@ -61,7 +61,7 @@ class Slave:
             raise FMUError(self.name, self.INSTANTIATE, 4, None, self.log) from None
         self.instance = self.fmu.component
         lib = ctypes.PyDLL(self.library_path(comp))  # the library fmpy loaded: dlopen returns its handle
-        self.raw_get, self.raw_set, self.raw_step = getattr(lib, self.GET), getattr(lib, self.SET), getattr(lib, self.STEP)
+        self.raw_get, self.raw_set, self.raw_step = (getattr(lib, f) for f in (self.GET, self.SET, self.STEP))
         self.raw_get.restype = self.raw_set.restype = self.raw_step.restype = ctypes.c_int
         self.instance_p = ctypes.c_void_p(self.instance)
         self.layout(comp, connected)

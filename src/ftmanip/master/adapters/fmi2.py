@@ -41,7 +41,6 @@ class Slave2(Slave):
     FMU = FMU2Slave
     GET, SET, STEP, INSTANTIATE = "fmi2GetReal", "fmi2SetReal", "fmi2DoStep", "fmi2Instantiate"
     PLATFORM = "platform"
-    fmi3 = False
 
     def load(self, comp):
         global _LOGGER
