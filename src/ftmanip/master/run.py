@@ -1,5 +1,5 @@
-"""Run an SSP with the ftmanip master: load (system.py), step (algorithm.py), record
-(recorder.py)."""
+"""Run an SSP with the ftmanip master: load (system.py), instantiate (adapters), step
+(algorithm.py), record (recorder.py)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,8 @@ from pathlib import Path
 from ftmanip.core.interrupt import Deferred, name as signal_name
 from ftmanip.core.progress import Progress
 from ftmanip.core.validation import check_recording, positive, sampling
-from ftmanip.master.algorithm import GAUSS_SEIDEL, FixedStepAlgorithm, FMUError, dependency_order, slave_for
+from ftmanip.master.adapters import FMUError, slave_for
+from ftmanip.master.algorithm import GAUSS_SEIDEL, FixedStepAlgorithm, dependency_order
 from ftmanip.master.recorder import OutputRecorder
 from ftmanip.master.system import load_ssp
 
@@ -36,10 +37,10 @@ def simulate(ssp, stop_time=None, step=None, output_interval=None, algorithm=GAU
     """Co-simulate ``ssp``; returns a structured array (``time`` + ``component.variable``).
 
     stop_time and step default to the SSP's DefaultExperiment and OSP FixedStepAlgorithm step;
-    output_interval to 1 ms (ftmanip.core.validation.sampling).  Raises SystemError_ for a bad SSP,
+    output_interval to 1 ms (ftmanip.validation.sampling).  Raises SystemError_ for a bad SSP,
     ValueError for bad options or a run over the size limits, RunStopped on an FMU error or a
     stopping signal (SIGINT, SIGTERM, SIGHUP; with the results so far).  Signals only set a flag
-    while the FMUs are loaded, instantiated and stepped (ftmanip.core.interrupt).
+    while the FMUs are loaded, instantiated and stepped (ftmanip.interrupt).
 
     Before it runs, the loaded system can be changed (ftmanip.master.overrides): ``replace``
     {component: FMU path}, ``overrides`` (Override list, applied in order after the SSP's
@@ -68,7 +69,7 @@ def run_system(system, stop_time=None, step=None, output_interval=None, algorith
                provenance=None, signals=None):
     """:func:`simulate` of a loaded system (``load_ssp``), which the changes edit in place: pass
     ``system.copy()`` to keep the loaded one (a sweep worker loads once and runs many).
-    ``signals``: the ftmanip.core.interrupt.Deferred in effect (default: one for this run)."""
+    ``signals``: the ftmanip.interrupt.Deferred in effect (default: one for this run)."""
     if signals is None:
         with Deferred() as signals:
             return run_system(system, stop_time, step, output_interval, algorithm, progress, logging_on, replace,
