@@ -1,48 +1,19 @@
 """The baseline: computed-torque (inverse-dynamics) PD control with the same observer, (7), (16).
 
-The textbook law the paper's introduction sets the sliding-mode controller against, with exactly
-the interface of :class:`ftmanip.models.finite_time.FiniteTimeController` (u from x, x_d, v_d, a_d; joint
-positions only), the same saturation (7), the same velocity observer (the super-twisting
-observer of the corrected scenario, same classes, same discretisation, same bounds and initial
-estimates) and the same start-up hold (16), so that a comparison isolates the control law.
-
-Design (M. W. Spong, S. Hutchinson, M. Vidyasagar, "Robot Modeling and Control", Wiley 2006,
-ch. 8 "Multivariable Control"; B. Siciliano, L. Sciavicco, L. Villani, G. Oriolo, "Robotics:
-Modelling, Planning and Control", Springer 2009, sec. 8.5.2 "Inverse Dynamics Control"): with the
-model (1) without tau_d,
+The textbook law (M. W. Spong, S. Hutchinson, M. Vidyasagar, "Robot Modeling and Control", Wiley
+2006, ch. 8; B. Siciliano, L. Sciavicco, L. Villani, G. Oriolo, "Robotics: Modelling, Planning and
+Control", Springer 2009, sec. 8.5.2) on the model (1) without tau_d, in the interface of
+:class:`ftmanip.models.finite_time.FiniteTimeController` (u from x, x_d, v_d, a_d; joint positions
+only), with its super-twisting velocity observer, saturation (7) and start-up hold (16)::
 
     a   = a_d + K_D (v_d - v_hat) + K_P (x_d - x)
     tau = M(x) a + B(x) <v_hat, v_hat> + C(x) v_hat^2 + G(x)      (inverse dynamics, (1), tau_d = 0)
     u   = sat(tau)                                                  (7)
 
-With an exact model, v_hat = v and no saturation the loop is linear and decoupled,
-e'' + K_D e' + K_P e = M^-1 tau_d per joint (e = x_d - x): the disturbance is not rejected, a
-quasi-static tau_d leaves e = M^-1 tau_d / K_P.  That is the point of the baseline: it has no
-disturbance observer and no robustifying term, only the model and a PD.
-
-Gains, the textbook rule: K_P = diag(omega_n^2), K_D = diag(2 zeta omega_n), critically damped
-(zeta = 1: the fastest error decay without overshoot, e(t) = e0 (1 + omega_n t) exp(-omega_n t)
-from rest), with omega_n per joint group chosen by the tuning procedure every controller shares
-(ftmanip.analysis.tuning, ``studies/tuning_pd.toml``, docs/robustness.md): omega_n = 25 rad/s on joint 1,
-300 rad/s on joints 2 and 3 (:data:`OMEGA_N`).
-
-* Joint 1 is bound by the actuator limits (7): its feedforward alone needs 3 kg (64 + 9.81)
-  m/s^2 = 221.4 N of the 224 N at every peak of a_d1 (scenarios.JOINT1_U_UPPER), so after the
-  start-up (the error left at t_switch is 2 m) the saturated loop must catch a reference that asks
-  nearly all its acceleration: from 30 rad/s on it never acquires (it stays saturated, about 2 m
-  off), and 25 rad/s is the best that does.
-* Joints 2 and 3 need only 7.5 and 2.4 N.m of their 80/60 N.m: the disturbance's error
-  M^-1 tau_d / K_P falls as 1 / omega_n^2 until, at 400 rad/s (omega_n h = 0.4 at the 1 kHz
-  sample rate), the quantized encoder's noise makes the command chatter beyond the tuning's
-  bound; 300 rad/s is the best admissible.
-* The textbook's single omega_n = 20 rad/s on every joint (:data:`OMEGA_N_TEXTBOOK`, the gains
-  this baseline had before the tuning) leaves 0.2 and 0.8 rad on joints 2 and 3.
-
-Start-up hold (16): kept, with the corrected scenario's values (t_switch = 0.25 s, the same
-hold_kp, hold_kd): before t_switch both controllers apply the same c_tau that holds the arm at
-x(0) while the velocity observer converges from v_hat(0) = [5, -6, -3]; the baseline needs v_hat
-as much as (12) does, and without the hold it would act on the observer's start-up transient.
-So both laws take over at the same time from the same state and the comparison isolates the law.
+K_P = diag(omega_n^2), K_D = diag(2 zeta omega_n), zeta = 1 (:data:`ZETA`, critical damping), omega_n
+per joint group from the common tuning (ftmanip.analysis.tuning, ``studies/tuning_pd.toml``):
+:data:`OMEGA_N`; :data:`OMEGA_N_TEXTBOOK` is the textbook's single value.  Before t_switch the hold
+c_tau of (16) acts.  Design notes: docs/notes/baselines.md.
 """
 
 from __future__ import annotations
