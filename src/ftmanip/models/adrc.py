@@ -1,43 +1,20 @@
 """The disturbance-rejecting baseline: active disturbance rejection control (ADRC) with a linear
 extended state observer on the computed-torque model, (7), (16).
 
-The fair opponent of the paper's finite-time disturbance observer (9): a disturbance observer of
-the literature with a linear law, in the interface of
-:class:`ftmanip.models.finite_time.FiniteTimeController` (u from x, x_d, v_d, a_d; joint positions only),
-with the same saturation (7) and the same start-up hold (16).  It brings its own observer: the
-extended state observer estimates position, velocity and the total disturbance together
-(:class:`ftmanip.models.observers.LinearExtendedStateObserver`), so it replaces the super-twisting
-velocity observer of the other laws; its initial estimates are theirs (x_hat0, v_hat0, and 0 for
-the disturbance).
-
 Law (J. Han, "From PID to active disturbance rejection control", IEEE Trans. Industrial
-Electronics 56(3), 2009; the linear form and its bandwidth parametrisation: Z. Gao, "Scaling and
-bandwidth-parameterization based controller tuning", ACC 2003).  Gao's plant y'' = f + b0 u with
-f the "total disturbance" becomes, per joint of the model (1), x'' = M(x)^-1 (u - G(x)) + d with
-b0 = M(x)^-1 and the gravity G known, and d = -M^-1 (tau_d + B<v, v> + C v^2) the rest: the
-disturbance and the velocity-dependent terms, which the observer estimates rather than the
-model evaluates at an estimated velocity (an estimate's start-up peaking squared in the Coriolis
-terms makes the observer diverge)::
+Electronics 56(3), 2009; linear form and bandwidth parametrisation: Z. Gao, "Scaling and
+bandwidth-parameterization based controller tuning", ACC 2003), per joint of (1) written as
+x'' = M(x)^-1 (u - G(x)) + d with d = -M^-1 (tau_d + B<v, v> + C v^2) the total disturbance::
 
-    ESO:  z1 ~ x, z2 ~ v, z3 ~ d
+    ESO:  z1 ~ x, z2 ~ v, z3 ~ d        (:class:`ftmanip.models.observers.LinearExtendedStateObserver`)
     a   = a_d + K_D (v_d - z2) + K_P (x_d - z1) - z3
     tau = M(x) a + G(x),   u = sat(tau)                                        (7)
 
-With z3 = d the loop is e'' + K_D e' + K_P e = 0 per joint: the disturbance is cancelled, not
-merely attenuated as by the PD baseline.  Tuning rule (Gao 2003): K_P = omega_c^2,
-K_D = 2 omega_c (both closed-loop poles at -omega_c) and the observer's three poles at
--omega_o, two numbers per joint.  The observer is placed by Gao's rule of thumb, a few times
-faster than the loop: omega_o = 5 omega_c (:data:`OBSERVER_RATIO`).  omega_c per joint group is
-chosen by the tuning procedure every controller shares (ftmanip.analysis.tuning,
-``studies/tuning_adrc.toml``, docs/robustness.md): 25 rad/s on joint 1 (from 30 rad/s on,
-joint 1 never acquires the trajectory under its limits (7), as for the PD baseline), 200 rad/s on
-joints 2 and 3 (at 300 rad/s, omega_o h = 1.5, the encoder's quantization makes the command
-chatter beyond the tuning's bound) (:data:`OMEGA_C`).
-
-Before t_switch the hold c_tau of (16) acts on v_hat = z2 exactly as in the other laws; the
-observer runs from t = 0 with the applied (saturated) command, so (7) never winds it up.
-``taud_hat`` = -M(x) z3 is the observer's estimate of the torque the model leaves out (the
-disturbance plus the velocity terms; FiniteTimeController publishes its estimate under that name).
+K_P = omega_c^2, K_D = 2 omega_c, observer poles at -omega_o = -5 omega_c (:data:`OBSERVER_RATIO`),
+omega_c per joint group from the common tuning (``studies/tuning_adrc.toml``): :data:`OMEGA_C`.
+The interface of :class:`ftmanip.models.finite_time.FiniteTimeController`; the hold c_tau of (16)
+acts on v_hat = z2 before t_switch; the observer runs from t = 0 with the saturated command.
+``taud_hat`` = -M(x) z3.  Design notes: docs/notes/baselines.md.
 """
 
 from __future__ import annotations
