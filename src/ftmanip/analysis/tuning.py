@@ -1,40 +1,18 @@
 """One tuning procedure for every controller: ``studies/tuning_*.toml``, chosen here.
 
-Each spec is an ``ftmanip sweep`` over a grid of a controller's free gains (in the
-parametrisation of its design rule: a bandwidth omega for the computed-torque laws and ADRC, the
-exponent and gain of (11)-(12) for the finite-time controller) and over the design set:
-
-* the nominal plant, and masses and lengths all 10 % lighter and shorter, or heavier and longer
-  (the grid factor :data:`DESIGN_FACTOR`, the two extreme corners of the +-10 % box along its
-  diagonal: a modest number of draws),
-* each with and without the 2^18-count encoder (the spec's two systems).
-
-The objective is the worst tracking error on the window [8.5, 10] s over the design set.  A
-candidate is admissible for a joint if, on every design point,
-
-* the closed loop is stable at the 1 kHz sample rate: the run ends with finite states and
-  acquires the trajectory (error on the window below :data:`STABLE_ERROR`; a joint that never
-  acquires stays 2 to 3 m or rad off),
-* the actuator limits (7) are active on at most :data:`SAT_SHARE` of the window's samples: a law
-  may not track by sitting at its limits.  Not less: at the +10 % design point the feedforward of
-  joint 1 alone, 1.1 x 3 kg x (a_d + g), exceeds the limits of E3 (224 N, -163 N) for about a
-  quarter of the window, so every law saturates there,
-* the total variation of u per second (from the switch (16) on) is at most that of a full-range
-  sine of :data:`TV_HZ` Hz, 2 (u_upper + u_lower) TV_HZ per joint (:func:`tv_bound`): a law may not
-  win by chattering.
-
-Where the law allows per-joint gains, they are chosen per joint group: joint 1 (the prismatic
-joint, which the model (1)-(4) decouples from the others) and joints 2 and 3 together (coupled by
-M(x)); a grid point is one value for every joint, and the group's choice takes the group's joints'
-errors.  A law with scalar gains is chosen on all joints at once.  Among the admissible candidates
-the smallest objective wins, except that candidates within :data:`TIE` of it are a tie, which the
-gains the spec's first system ships win if they are among them (a difference the design set
-cannot resolve is no reason to move a design); if none is admissible, the table says so and
-nothing is chosen.
-
-The design set is apart from the evaluation sets of docs/robustness.md: no friction, the nominal
-disturbance, masses and lengths moved together (the evaluation draws each alone, with friction, a
-larger disturbance and the encoder at once); only the nominal point itself is shared.
+Each spec is an ``ftmanip sweep`` over a grid of a controller's free gains, in the parametrisation
+of its design rule (a bandwidth omega for the computed-torque laws and ADRC, the exponent and gain
+of (11)-(12) for the finite-time controller), and over the design set: the nominal plant and all
+masses and lengths scaled by the grid factor :data:`DESIGN_FACTOR`, each with and without the
+encoder (the spec's two systems).  The objective is the worst tracking error on the window over the
+design set.  A candidate is admissible for a joint if, on every design point, the run ends finite
+and acquires the trajectory (error below :data:`STABLE_ERROR`), the limits (7) are active on at
+most :data:`SAT_SHARE` of the window's samples, and the total variation of u per second from the
+switch (16) on is at most :func:`tv_bound`.  Per-joint gains are chosen per joint group
+(:data:`GROUPS`), scalar gains on all joints at once: the admissible candidate of least objective,
+where candidates within :data:`TIE` of it are a tie won by the gains the spec's first system ships;
+with none admissible, nothing is chosen.  The procedure and its reasons: docs/robustness.md, "One
+tuning procedure for every controller".
 """
 
 from __future__ import annotations
