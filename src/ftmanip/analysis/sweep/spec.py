@@ -1,5 +1,5 @@
-"""What a sweep is, checked before its first sample runs: the spec (ftmanip.analysis.sweep's TOML) and the
-systems it names (a table from an earlier run that it would resume: ftmanip.analysis.sweep.storage).
+"""What a sweep is, checked before its first sample runs: the spec (the TOML of docs/notes/sweep-spec.md)
+and the systems it names (a table it would resume: ftmanip.analysis.sweep.storage).
 
 Every check raises :class:`SpecError` (a ValueError) with one line naming the key, the value (a
 bounded prefix, ftmanip.core.validation.quoted) and what is allowed; ``ftmanip sweep`` prints it and
