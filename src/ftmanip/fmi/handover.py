@@ -21,9 +21,7 @@ stating another (fmi2Instantiate returns NULL, one line logged with fmi2Error).
    [n, 2n) 1 where a finite Real input can be stored straight into it; after such a store the
    shim sets ``outputs_stale`` to True when ``has_computed_outputs`` is true.
 
-Version 1 passed private names (``ftmanip.fmi.slave._ft_take_pending``, ``_ft_native_contract``,
-``_ft_get_span``, ``_ft_set_span``, ``_ft_direct``, ``_dirty``, ``_has_ft``); version 2 is the
-list above.
+The contract's versions: docs/notes/fmi-glue.md.
 """
 from __future__ import annotations
 
