@@ -37,25 +37,16 @@ class ComputedTorquePIDController(ComputedTorqueController):
         a   = a_d + K_D (v_d - v_hat) + K_P (x_d - x) + K_I xi
         tau = M(x) a + B(x) <v_hat, v_hat> + C(x) v_hat^2 + G(x),   u = sat(tau)   (7)
 
-    With an exact model and v_hat = v the error obeys e''' + K_D e'' + K_P e' + K_I e = M^-1 tau_d'
-    per joint: a constant tau_d (the offset of the disturbance 1 + sin t) leaves no steady error.
     Gains: the three poles at -omega, (s + omega)^3, i.e. K_P = 3 omega^2, K_D = 3 omega,
-    K_I = omega^3, with omega per joint group chosen by the tuning procedure every controller shares
-    (ftmanip.analysis.tuning, ``studies/tuning_pid.toml``, docs/robustness.md; :data:`OMEGA_PID`): 5 rad/s
-    on joint 1 (the integral's extra phase lag leaves joint 1 stuck at its limits (7) after the
-    switch (16) from 15 rad/s on; of the slower ones 5 rad/s has the smallest error at the heavier
-    design point), 150 rad/s on joints 2 and 3 (from 200 rad/s on the quantized encoder makes the
-    command chatter beyond the tuning's bound).
+    K_I = omega^3, omega per joint group from the common tuning (ftmanip.analysis.tuning,
+    ``studies/tuning_pid.toml``): :data:`OMEGA_PID`.
 
     Anti-windup: conditional integration (clamping; K. J. Astrom, T. Hagglund, "Advanced PID
     Control", ISA 2006, sec. 3.5): at a sample where (7) is active on joint j (u_j != tau_j) and
     the error would push tau_j further beyond the limit (e_j (tau_j - u_j) > 0), xi_j is not
-    integrated.  Chosen over back-calculation because it adds no parameter (back-calculation needs
-    a tracking time constant, one more free gain per joint for the common tuning procedure) and
-    because the limits of (7) are hit at the switch (16), where the acquisition of the trajectory
-    saturates joint 1 for a fraction of a second: clamping keeps xi from charging during exactly
-    that time and releases it as soon as the joint leaves the limit.  The integral is a forward
-    Euler sum over the controller's samples, xi_{k+1} = xi_k + h e_k.
+    integrated.  The integral is a forward Euler sum over the controller's samples,
+    xi_{k+1} = xi_k + h e_k.  Design notes (the error dynamics, the tuned omega, why clamping):
+    docs/notes/baselines.md.
     """
 
     def __init__(self, params: ComputedTorquePIDParams | None = None):
