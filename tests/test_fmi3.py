@@ -430,7 +430,7 @@ def test_each_fmi_version_words_its_own_messages(tmp_path):
     or FMI3_CALLS behind ftmanip.fmi.fmi3.Instance): the same roles, each an API name of its version,
     and the FMI 3.0 Instance's messages name FMI 3.0 calls only, with no rewriting of FMI 2.0 text."""
     from ftmanip.fmi import fmi3, slave
-    from ftmanip.fmi.build3 import slave_class
+    from ftmanip.build.fmu3 import slave_class
 
     assert slave.FMI2_CALLS.keys() == slave.FMI3_CALLS.keys()
     assert all(n.startswith("fmi2") for n in slave.FMI2_CALLS.values())
