@@ -188,16 +188,6 @@ def test_registry_get_names_the_known_kinds():
 
 
 # --- every kind of the registry ---------------------------------------------------------------
-# ftmanip.models.computed_torque_pid uses ``laws`` (ftmanip.models.control) without importing it
-# (since cb51846): its output() raises NameError.  Marked so that only that error is expected.
-_PID_NAMEERROR = pytest.mark.xfail(raises=NameError, strict=False,
-                                   reason="computed_torque_pid.py: name 'laws' is not defined")
-
-
-def _params(names):
-    return [pytest.param(n, marks=_PID_NAMEERROR) if n == "ComputedTorquePIDController" else n for n in names]
-
-
 KIND_NAMES = sorted(KINDS)
 
 
@@ -250,7 +240,7 @@ def test_kind_is_consistent(name):
     assert 0.0 <= start < stop and 0.0 < step <= stop - start
 
 
-@pytest.mark.parametrize("name", _params(KIND_NAMES))
+@pytest.mark.parametrize("name", KIND_NAMES)
 def test_model_of_default_params_follows_the_protocol(name):
     kind = KINDS[name]
     model = kind.model(kind.params())
@@ -269,7 +259,7 @@ def test_model_of_default_params_follows_the_protocol(name):
     assert json.loads(json.dumps(state)) == state
 
 
-@pytest.mark.parametrize("name", _params(KIND_NAMES))
+@pytest.mark.parametrize("name", KIND_NAMES)
 @pytest.mark.parametrize("t0", [0.0, 5.0])  # before and after every law's t_switch
 def test_set_state_restores_a_bit_identical_continuation(name, t0):
     kind = KINDS[name]

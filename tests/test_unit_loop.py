@@ -13,9 +13,8 @@ from ftmanip.systems.catalogue import SYSTEMS
 from ftmanip.systems.description import ComponentDescription, SystemDescription, vector_connections
 from ftmanip.systems.loop import GAUSS_SEIDEL, JACOBI, Loop, columns
 
-# systems whose models all run (the PID ones hit the NameError of computed_torque_pid.py, see
-# tests/test_unit_kind.py)
-RUNNABLE = sorted(n for n, s in SYSTEMS.items() if all(c.kind.name != "ComputedTorquePIDController" for c in s.components))
+# every system but the paper's, which diverges by design
+RUNNABLE = sorted(n for n in SYSTEMS if n != "Manipulator_paper")
 
 
 def _bits(v):
