@@ -45,9 +45,9 @@ print(json.dumps(best))
 
 REFERENCE = r"""
 import json, time
-from ftmanip.systems import inprocess as reference, scenarios
+from ftmanip.systems import inprocess, scenarios
 t0 = time.perf_counter()
-reference.simulate(scenarios.CORRECTED, stop_time=9.0)
+inprocess.simulate(scenarios.CORRECTED, stop_time=9.0)
 print(json.dumps((time.perf_counter() - t0) / 90000 * 1e6))
 """
 

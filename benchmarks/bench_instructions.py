@@ -26,8 +26,8 @@ RUNS = {
         f"import sys; from ftmanip.master import simulate; simulate({str(SSP.parent / '3.0' / SSP.name)!r}, "
         "stop_time=float(sys.argv[1]), step=float(sys.argv[2]))",
     "ftmanip reference (in-process, no FMI)":
-        "import sys; from ftmanip.systems import inprocess as reference, scenarios; "
-        "reference.simulate(scenarios.CORRECTED, stop_time=float(sys.argv[1]), step=float(sys.argv[2]))",
+        "import sys; from ftmanip.systems import inprocess, scenarios; "
+        "inprocess.simulate(scenarios.CORRECTED, stop_time=float(sys.argv[1]), step=float(sys.argv[2]))",
 }
 
 

@@ -20,7 +20,7 @@ import sys
 RUN = {
     "ftmanip run (our master, 3 FMUs)": "from ftmanip.master import simulate as f; f(SSP, stop_time=T, step=H)",
     "ftmanip reference (in-process, no FMI)":
-        "from ftmanip.systems import inprocess as reference, scenarios; f = lambda: reference.simulate(scenarios.CORRECTED, stop_time=T, step=H)",
+        "from ftmanip.systems import inprocess, scenarios; f = lambda: inprocess.simulate(scenarios.CORRECTED, stop_time=T, step=H)",
     "ftmanip run, FMI 3.0 editions (ssp/3.0/)": "from ftmanip.master import simulate as f; f(SSP3, stop_time=T, step=H)",
     "libcosim (libcosimpy, pinned to one CPU)": "from ftmanip.analysis.other_masters import run_libcosim as f; f(SSP, stop_time=T, step=H)",
     "fmpy simulate_ssp": "from ftmanip.analysis.other_masters import run_fmpy_ssp as f; f(SSP, stop_time=T, step=H)",

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from fmpy import simulate_fmu
 
-from ftmanip.systems import inprocess as reference
+from ftmanip.systems import inprocess
 from ftmanip.models.actuator import Actuator, ActuatorParams
 from ftmanip.build.project import fmu_path
 from ftmanip.systems.catalogue import SYSTEMS, ComponentDescription, with_params
@@ -47,7 +47,7 @@ def test_ideal_actuator_in_the_loop_changes_nothing():
     corrected system, bit for bit (the actuator's tau is the controller's u)."""
     corrected = SYSTEMS["Manipulator_corrected"]
     ideal = with_params(SYSTEMS["Manipulator_actuator"], "actuator", **dataclasses.asdict(ActuatorParams()))
-    a, b = reference.simulate(corrected, stop_time=T), reference.simulate(ideal, stop_time=T)
+    a, b = inprocess.simulate(corrected, stop_time=T), inprocess.simulate(ideal, stop_time=T)
     for c in a.dtype.names:
         assert np.array_equal(a[c], b[c]), c
     for j in (1, 2, 3):
@@ -135,7 +135,7 @@ def test_actuator_bandwidth_costs_tracking():
 
     base = SYSTEMS["Manipulator_actuator"]
     slow = with_params(base, "actuator", T_a=(20e-3, 20e-3, 20e-3))
-    e_fast = max(metrics.summarize(reference.simulate(base)).tracking_max)
-    e_slow = max(metrics.summarize(reference.simulate(slow)).tracking_max)
+    e_fast = max(metrics.summarize(inprocess.simulate(base)).tracking_max)
+    e_slow = max(metrics.summarize(inprocess.simulate(slow)).tracking_max)
     assert e_slow > 2 * e_fast
     assert isinstance(base.component("actuator"), ComponentDescription)

@@ -5,14 +5,14 @@ import numpy as np
 import pytest
 
 from ftmanip.analysis import metrics, studies
-from ftmanip.systems import inprocess as reference
+from ftmanip.systems import inprocess
 from ftmanip.systems.scenarios import CORRECTED, PAPER
 from ftmanip.models.trajectory import Trajectory
 
 
 @pytest.fixture(scope="module")
 def corrected():
-    return reference.simulate(CORRECTED)
+    return inprocess.simulate(CORRECTED)
 
 
 def test_corrected_meets_targets(corrected):
@@ -41,8 +41,8 @@ def test_observers_converge_before_the_switch_E7(corrected):
 
 def test_paper_as_printed_diverges_E2():
     """With (14) as printed v_hat escapes in finite time: the printed design does not run."""
-    with pytest.raises(reference.Diverged) as exc:
-        reference.simulate(PAPER, stop_time=2.0)
+    with pytest.raises(inprocess.Diverged) as exc:
+        inprocess.simulate(PAPER, stop_time=2.0)
     assert 0.1 < exc.value.t < 2.0
     err = np.abs(exc.value.result["controller.v_hat[3]"] - exc.value.result["plant.v[3]"])
     assert err[-1] > 10.0
@@ -57,7 +57,7 @@ def test_joint1_needs_more_than_80N_E3():
 
 def test_joint1_with_printed_limits_does_not_track_E3():
     sc = studies.replace_controller(CORRECTED, u_upper=(80.0, 80.0, 80.0), u_lower=(60.0, 60.0, 60.0))
-    r = reference.simulate(sc, stop_time=3.0)
+    r = inprocess.simulate(sc, stop_time=3.0)
     assert np.abs(r["plant.x[1]"] - r["trajectory.xd[1]"])[r["time"] > 2.0].max() > 1.0
 
 
@@ -71,6 +71,6 @@ def test_step_convergence():
     """Halving the step does not make the tracking error worse (coarse check at 4 s)."""
     errs = []
     for h in (5e-4, 2e-4, 1e-4):
-        r = reference.simulate(CORRECTED, step=h, output_interval=max(h, 1e-3))
+        r = inprocess.simulate(CORRECTED, step=h, output_interval=max(h, 1e-3))
         errs.append(metrics.summarize(r).velocity_max)
     assert max(errs[2]) <= max(errs[0])

@@ -25,7 +25,7 @@ from fmpy.util import read_csv, read_ref_opt_file  # noqa: E402
 from ftmanip import __version__
 from ftmanip.cli import main as cli
 from ftmanip.build import crosscheck as xc
-from ftmanip.systems import inprocess as reference, catalogue as systems  # noqa: E402
+from ftmanip.systems import inprocess, catalogue as systems  # noqa: E402
 from ftmanip.build.project import FMU_NAMES  # noqa: E402
 from ftmanip.build import readme as rd  # noqa: E402
 
@@ -223,7 +223,7 @@ def test_plant_driven_by_the_recorded_command_follows_the_closed_loop(runs):
     """The plant's input is the corrected loop's command at every 1 ms step, so its reference
     is that loop's trajectory (not a free fall)."""
     result, ref, opt = runs["Manipulator3DOF"]
-    loop = reference.simulate(systems.get("corrected"), stop_time=opt["StopTime"],
+    loop = inprocess.simulate(systems.get("corrected"), stop_time=opt["StopTime"],
                               output_interval=opt["StopTime"] / (len(ref) - 1))
     assert np.allclose(loop["time"], ref["time"], rtol=0, atol=1e-12)
     for j in (1, 2, 3):

@@ -29,7 +29,7 @@ from fmpy.fmi3 import FMU3Slave
 from fmpy.util import read_csv
 from fmpy.validation import validate_fmu
 
-from ftmanip.systems import inprocess as reference
+from ftmanip.systems import inprocess
 from ftmanip.build.project import FMU_NAMES, fmu3_path, fmu_path
 from ftmanip.core.layout import fmu_dir
 from ftmanip.master import simulate
@@ -270,7 +270,7 @@ def test_fmi3_corrected_system_is_the_fmi2_run_and_the_reference(corrected2):
     fmi3 = simulate(ssp3_path("Manipulator_corrected"))
     assert fmi3.dtype.names == corrected2.dtype.names
     assert all(np.array_equal(fmi3[n], corrected2[n]) for n in corrected2.dtype.names)
-    ref = reference.simulate(CORRECTED)
+    ref = inprocess.simulate(CORRECTED)
     for col in columns(CORRECTED):
         assert np.array_equal(ref[col], fmi3[col]), col
 

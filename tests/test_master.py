@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from ftmanip.analysis import metrics
-from ftmanip.systems import inprocess as reference
+from ftmanip.systems import inprocess
 from ftmanip.core import layout
 from ftmanip.master import JACOBI, SystemError_, dependency_order, load_ssp, simulate
 from ftmanip.models.plant import Plant
@@ -31,7 +31,7 @@ def cosim(built):
 def test_cosimulation_equals_reference(cosim):
     """Same mathematics in the same order: the FMUs reproduce the in-process loop to rounding
     (in fact bit for bit)."""
-    ref = reference.simulate(CORRECTED)
+    ref = inprocess.simulate(CORRECTED)
     assert np.array_equal(ref["time"], cosim["time"])
     for col in COLUMNS:
         assert np.abs(ref[col] - cosim[col]).max() <= 1e-9, col
@@ -84,7 +84,7 @@ def test_jacobi_delays_the_command_by_one_step(built):
 
 
 def test_jacobi_cosimulation_equals_jacobi_reference(built):
-    ref = reference.simulate(CORRECTED, stop_time=1.0, algorithm=JACOBI)
+    ref = inprocess.simulate(CORRECTED, stop_time=1.0, algorithm=JACOBI)
     co = simulate(CORRECTED_SSP, stop_time=1.0, algorithm=JACOBI)
     for col in COLUMNS:
         assert np.abs(ref[col] - co[col]).max() <= 1e-9, col

@@ -7,7 +7,7 @@ from __future__ import annotations
 import pytest
 
 from ftmanip.analysis import metrics
-from ftmanip.systems import inprocess as reference
+from ftmanip.systems import inprocess
 from ftmanip.systems.catalogue import SYSTEMS
 
 EVERY_LAW = ("x", "v", "tau_d", "xd", "vd", "ad", "u", "tau", "x_hat", "v_hat")
@@ -18,7 +18,7 @@ def test_the_signals_are_the_systems_components_and_wires(system):
     s = system.signals
     names = {c.name for c in system.components}
     assert {s.plant, s.trajectory, s.controller} <= names
-    cols = set(reference.columns(system))
+    cols = set(inprocess.columns(system))
     for role in EVERY_LAW:
         assert set(s.columns(getattr(s, role))) <= cols, role
     if system.component(s.controller).fmu == "FiniteTimeController":
@@ -50,7 +50,7 @@ def test_the_summary_and_a_sweep_row_measure_on_the_same_windows():
     read the same errors on the same windows: equal to the last bit."""
     from ftmanip.analysis.sweep import evaluate
 
-    r = reference.simulate(SYSTEMS["Manipulator_corrected"])
+    r = inprocess.simulate(SYSTEMS["Manipulator_corrected"])
     s = metrics.summarize(r)
     row = evaluate(r, None, 1e-2, {})
     t = r["time"]

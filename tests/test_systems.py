@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from fmpy import read_model_description
 
-from ftmanip.systems import inprocess as reference
+from ftmanip.systems import inprocess
 from ftmanip.build import ssp
 from ftmanip.build.project import fmu_path
 from ftmanip.models.encoder import EncoderParams
@@ -26,7 +26,7 @@ def test_cosimulation_equals_reference(built, name):
     connections, in the same order) agree bit for bit in every recorded column."""
     system = SYSTEMS[name]
     co = simulate(ssp.ssp_path(system), stop_time=T)
-    ref = reference.simulate(system, stop_time=T)
+    ref = inprocess.simulate(system, stop_time=T)
     assert set(ref.dtype.names) == set(co.dtype.names)
     assert np.array_equal(co["time"], ref["time"])
     for c in ref.dtype.names:
@@ -39,7 +39,7 @@ def test_jacobi_cosimulation_equals_jacobi_reference_through_a_third_component(b
     values too (a delay per component on the path), in both loops alike."""
     system = SYSTEMS[name]
     co = simulate(ssp.ssp_path(system), stop_time=0.2, algorithm="jacobi")
-    ref = reference.simulate(system, stop_time=0.2, algorithm="jacobi")
+    ref = inprocess.simulate(system, stop_time=0.2, algorithm="jacobi")
     for c in ref.dtype.names:
         assert np.array_equal(co[c], ref[c]), c
 
@@ -48,14 +48,14 @@ def test_ideal_encoder_is_transparent():
     """An encoder with zero resolution, noise and delay changes nothing, bit for bit."""
     corrected = SYSTEMS["Manipulator_corrected"]
     with_ideal = with_sensor(corrected, ComponentDescription("encoder", ENCODER, EncoderParams()))
-    a, b = reference.simulate(corrected, stop_time=T), reference.simulate(with_ideal, stop_time=T)
+    a, b = inprocess.simulate(corrected, stop_time=T), inprocess.simulate(with_ideal, stop_time=T)
     for c in a.dtype.names:
         assert np.array_equal(a[c], b[c]), c
     assert np.array_equal(b["encoder.y[3]"], b["plant.x[3]"])
 
 
 def test_real_encoder_quantizes_what_the_controller_sees():
-    r = reference.simulate(SYSTEMS["Manipulator_encoder"], stop_time=0.1)
+    r = inprocess.simulate(SYSTEMS["Manipulator_encoder"], stop_time=0.1)
     q = SYSTEMS["Manipulator_encoder"].component("encoder").params.resolution
     for j in (1, 2, 3):
         y, x = r[f"encoder.y[{j}]"], r[f"plant.x[{j}]"]
@@ -67,10 +67,10 @@ def test_real_encoder_quantizes_what_the_controller_sees():
 @pytest.mark.parametrize("name", sorted(SYSTEMS))
 def test_recorded_signals_are_outputs_of_the_fmus(built, name):
     system = SYSTEMS[name]
-    for comp, var in reference.signals(system):
+    for comp, var in inprocess.signals(system):
         md = read_model_description(str(fmu_path(system.fmus()[comp])))
         outputs = {v.name for v in md.modelVariables if v.causality == "output"}
-        recorded = {c.split(".", 1)[1] for c in reference.columns(system) if c.startswith(f"{comp}.{var}")}
+        recorded = {c.split(".", 1)[1] for c in inprocess.columns(system) if c.startswith(f"{comp}.{var}")}
         assert recorded and recorded <= outputs, (comp, var)
 
 

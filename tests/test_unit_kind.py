@@ -282,7 +282,7 @@ def test_set_state_restores_a_bit_identical_continuation(name, t0):
     assert _run(kind, fresh, t1, h, 4, k0=3) == reference
 
 
-@pytest.mark.parametrize("name", _params([n for n in KIND_NAMES if KINDS[n].inputs]))
+@pytest.mark.parametrize("name", [n for n in KIND_NAMES if KINDS[n].inputs])
 def test_the_last_output_call_counts(name):
     """output() does not change the state: sampling again at the same t with other inputs is
     as if only the last sample had been taken."""

@@ -77,10 +77,10 @@ def generate(name: str, root: Path, check: bool = False) -> str:
         return markdown(arg)
     if kind == "summary":
         from ftmanip.analysis import metrics
-        from ftmanip.systems import inprocess as reference
+        from ftmanip.systems import inprocess
         from ftmanip.systems.scenarios import CORRECTED
 
-        s = metrics.summarize(reference.simulate(CORRECTED))
+        s = metrics.summarize(inprocess.simulate(CORRECTED))
         return (f"`Ta {s.Ta:.3f} s, Tc {s.Tc:.3f} s, Ttol {s.Ttol:.3f} s; max |x - xd| for t >= "
                 f"{metrics.WINDOWS.tracking:g} s: "
                 f"{', '.join(f'{e:.2e}' for e in s.tracking_max)}`")
@@ -183,15 +183,15 @@ def regenerate(root: Path, only=None, fast: bool = False, check: bool = False, l
 
 def figures(root: Path, log=print) -> list[Path]:
     """The report's figures: both scenarios' runs plotted into docs/figures/<scenario>/."""
-    from ftmanip.systems import inprocess as reference
+    from ftmanip.systems import inprocess
     from ftmanip.analysis.plot import plot_results
     from ftmanip.systems.scenarios import CORRECTED, PAPER
 
     out = []
     for sc in (CORRECTED, PAPER):
         try:
-            r = reference.simulate(sc)
-        except reference.Diverged as exc:
+            r = inprocess.simulate(sc)
+        except inprocess.Diverged as exc:
             r = exc.result
         out += plot_results(r, root / "docs" / "figures" / sc.name)
         log(f"figures: docs/figures/{sc.name}")

@@ -14,7 +14,7 @@ import time
 import numpy as np
 
 from ftmanip.analysis import metrics
-from ftmanip.systems import inprocess as reference
+from ftmanip.systems import inprocess
 from ftmanip.analysis.metrics import WINDOWS
 from ftmanip.core.results import vector
 from ftmanip.systems.scenarios import CORRECTED, PAPER, Scenario
@@ -32,9 +32,9 @@ def run(scenario: Scenario, **kw):
     """(result, summary, diverged_at or None, wall seconds)."""
     t0 = time.perf_counter()
     try:
-        r = reference.simulate(scenario, **kw)
+        r = inprocess.simulate(scenario, **kw)
         t_div = None
-    except reference.Diverged as exc:
+    except inprocess.Diverged as exc:
         r, t_div = exc.result, exc.t
     wall = time.perf_counter() - t0
     s = metrics.summarize(r) if t_div is None else None

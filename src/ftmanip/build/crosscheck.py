@@ -173,13 +173,13 @@ def input_signal(name: str, recordings: dict | None = None) -> np.ndarray | None
         table = np.zeros(2, dtype=dtype)
         table["time"] = [0.0, exp.stop]
         return table
-    from ftmanip.systems import inprocess as reference, catalogue as systems
+    from ftmanip.systems import inprocess, catalogue as systems
 
     system = systems.get(exp.source)
     recordings = {} if recordings is None else recordings
     key = (exp.source, exp.stop)
     if key not in recordings:  # every step; each FMU takes the rows it needs
-        recordings[key] = reference.simulate(system, stop_time=exp.stop, output_interval=system.step)
+        recordings[key] = inprocess.simulate(system, stop_time=exp.stop, output_interval=system.step)
     every = round(exp.input_interval / system.step)
     rec = recordings[key][::every]
     table = np.zeros(len(rec), dtype=dtype)

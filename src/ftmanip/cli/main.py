@@ -15,15 +15,17 @@ if "__mp_main__" in sys.modules:
         signal.signal(_s, signal.SIG_IGN)
 
 import argparse
-import contextlib
 import math
 import warnings
 from pathlib import Path
 
+from ftmanip.cli.errors import CliError
+from ftmanip.cli.output import check_outputs, print_summary, stopped, write_results
+from ftmanip.cli import tls
 from ftmanip.core.extras import require
 
 EXAMPLES = {
-    "reference": "ftmanip reference --scenario corrected --output results/reference.csv",
+    "in-process": "ftmanip in-process --system corrected --output results/in-process.csv",
     "plot": "ftmanip plot results/reference.csv --output results/figures",
     "study": "ftmanip study ablation",
     "build": "ftmanip build",
@@ -37,14 +39,6 @@ EXAMPLES = {
 }
 
 
-class CliError(Exception):
-    """An error reported as one line (exit code ``code``, default 1)."""
-
-    def __init__(self, message: str, code: int = 1):
-        super().__init__(message)
-        self.code = code
-
-
 class _Parser(argparse.ArgumentParser):
     """Usage errors as one line (``ftmanip run: argument --step: ...``), exit 2; ``--help`` shows
     the usage."""
@@ -53,8 +47,8 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: {_one_line(message)} (see {self.prog} --help)\n")
 
 
-def _sub(subs, name, help_, description):
-    return subs.add_parser(name, help=help_, description=description,
+def _sub(subs, name, help_, description, aliases=()):
+    return subs.add_parser(name, help=help_, description=description, aliases=list(aliases),
                            epilog=f"example:\n  {EXAMPLES[name]}",
                            formatter_class=argparse.RawDescriptionHelpFormatter)
 
@@ -105,12 +99,16 @@ def parser() -> argparse.ArgumentParser:
                    help="the package version, the FMI version, the pythonfmu version and the native contract")
     subs = p.add_subparsers(dest="command", metavar="COMMAND")
 
-    r = _sub(subs, "reference", "run the closed loop in one process (no FMI)",
-             "Run the closed loop in one process: the plant integrated over each step with the command "
-             "held, the controller updated once per step. Writes a CSV with the co-simulation's column names.")
-    r.add_argument("--scenario", default="corrected",
-                   help="the system of ftmanip.systems.catalogue: corrected (default), paper, baseline or encoder")
-    _run_options(r, "the scenario's", "results/reference.csv")
+    r = _sub(subs, "in-process", "run a system in one process (no FMI)",
+             "Run a system in one process, its models stepped as the master steps the FMUs: the plant "
+             "integrated over each step with the command held, the controller updated once per step. Writes "
+             "a CSV with the co-simulation's column names. Also called as ftmanip reference.",
+             aliases=("reference",))
+    r.add_argument("--system", default="corrected",
+                   help="a system of ftmanip.systems.catalogue by name, with or without its Manipulator_ prefix "
+                        "(default: corrected); an unknown name is refused with the list of all")
+    r.add_argument("--scenario", dest="system", help=argparse.SUPPRESS)  # the option's former name
+    _run_options(r, "the system's", "results/in-process.csv")
 
     pl = _sub(subs, "plot", "draw the paper-like figures from a results CSV",
               "Draw Fig. 3 (v_hat vs v), Fig. 4 (taud_hat vs tau_d), Fig. 5 (x vs x_d), the tracking error "
@@ -227,69 +225,18 @@ def version_text() -> str:
             f"{front3})")
 
 
-def _outputs(a, inputs=(), sidecar=False):
-    """Check --output (and the .partial file a signal would write instead, and with ``sidecar``
-    their ``.json`` records) and --plot before any work: OutputError, one line, in well under a
-    second, also for an output that is one of ``inputs``."""
-    from ftmanip.core.files import check_output_dir, check_output_file
+def cmd_in_process(a):
+    from ftmanip.systems import catalogue as systems, inprocess
 
-    out = check_output_file(a.output, inputs)
-    for p in (out, partial_path(out)):
-        check_output_file(p, inputs)
-        if sidecar:
-            check_output_file(sidecar_path(p), inputs)
-    if a.plot:
-        require("plot", what="--plot")
-        check_output_dir(a.plot, what=f"--plot {a.plot}")
-    return out
-
-
-def partial_path(path) -> Path:
-    """Where a run stopped by a signal keeps its rows: beside ``path``, which stays as it was."""
-    path = Path(path)
-    return path.with_name(f"{path.stem}.partial{path.suffix or '.csv'}")
-
-
-def _write(result, path, plot_dir, record=None, commit=None):
-    """The figures (``plot_dir``), then the CSV and its sidecar ``record`` (``<path>.json``, if
-    given) together: ``commit()`` may raise before either is in place (:func:`_write_record`)."""
-    from ftmanip.core.results import write_csv
-
-    path = Path(path)
-    if plot_dir:
-        from ftmanip.analysis.plot import plot_results
-
-        for f in plot_results(result, plot_dir):
-            print(f"wrote {f}")
-    with _write_record(path, record):
-        write_csv(path, result, commit=commit)
-    print(f"wrote {path} ({len(result)} rows)")
-
-
-def _print_summary(result):
-    from ftmanip.analysis.metrics import THRESHOLDS, WINDOWS, summarize
-
-    s = summarize(result)
-    fmt = lambda v: "not reached" if v is None else f"{v:.3f} s"  # noqa: E731
-    t0 = WINDOWS.tracking
-    tail = (f"run shorter than {t0:g} s" if result["time"][-1] < t0 else
-            f"max |x - xd| for t >= {t0:g} s: " + ", ".join(f"{e:.2e}" for e in s.tracking_max))
-    print(f"converged (thresholds {THRESHOLDS}, held to the end): Ta {fmt(s.Ta)}, Tc {fmt(s.Tc)}, "
-          f"Ttol {fmt(s.Ttol)}; {tail}")
-
-
-def cmd_reference(a):
-    from ftmanip.systems import inprocess as reference, catalogue as systems
-
-    sc = systems.get(a.scenario)
-    _outputs(a)
+    sc = systems.get(a.system)
+    check_outputs(a)
     try:
-        result = reference.simulate(sc, a.stop_time, a.step, a.output_interval, progress=True, algorithm=a.algorithm)
-    except reference.Diverged as exc:
-        _write(exc.result, a.output, a.plot)
+        result = inprocess.simulate(sc, a.stop_time, a.step, a.output_interval, progress=True, algorithm=a.algorithm)
+    except inprocess.Diverged as exc:
+        write_results(exc.result, a.output, a.plot)
         raise CliError(str(exc)) from None
-    _write(result, a.output, a.plot)
-    _print_summary(result)
+    write_results(result, a.output, a.plot)
+    print_summary(result)
 
 
 def cmd_plot(a):
@@ -355,28 +302,6 @@ def _changes(a):
     return {"replace": replace, "overrides": overrides, "no_feedthrough": list(a.no_feedthrough)}
 
 
-@contextlib.contextmanager
-def _write_record(path, record: dict | None):
-    """The sidecar ``<results>.json``: what ran (SSP, FMUs with GUIDs, parameters and their origins,
-    the experiment), written atomically when the block (which writes the results) succeeds."""
-    import json
-
-    from ftmanip.core.files import atomic_path
-
-    if record is None:
-        yield None
-        return
-    side = sidecar_path(path)
-    with atomic_path(side) as tmp:
-        tmp.write_text(json.dumps(record, indent=1, default=str) + "\n")
-        yield side
-
-
-def sidecar_path(path) -> Path:
-    """The record of what ran, beside the results ``path``: ``<path>.json``."""
-    return Path(f"{path}.json")
-
-
 def cmd_run(a):
     import signal
 
@@ -387,7 +312,7 @@ def cmd_run(a):
 
     ssp = None if a.ssp is None else Path(a.ssp)
     changes = _changes(a)
-    out = None if a.describe else _outputs(a, inputs=[ssp or default_ssp(), *changes["replace"].values(),
+    out = None if a.describe else check_outputs(a, inputs=[ssp or default_ssp(), *changes["replace"].values(),
                                                       *a.set_file], sidecar=True)
     if ssp is None:
         for path, built in build_all():
@@ -412,57 +337,22 @@ def cmd_run(a):
         record["stopped"] = str(exc)
         if exc.signum is None:  # an FMU error: the run's outcome, written where asked
             if exc.result is not None and len(exc.result):
-                _write(exc.result, out, None, {**meta, **record})
+                write_results(exc.result, out, None, {**meta, **record})
             raise CliError(str(exc)) from None
-        _stopped(exc.result, out, {**meta, **record}, str(exc), exc.signum)
+        stopped(exc.result, out, {**meta, **record}, str(exc), exc.signum)
     with Deferred() as late:  # a signal while the results are written: they go to the .partial file
         try:
-            _write(result, out, a.plot, {**meta, **record}, commit=late.raise_pending)
+            write_results(result, out, a.plot, {**meta, **record}, commit=late.raise_pending)
         except (KeyboardInterrupt, Interrupted):
             record["stopped"] = f"interrupted by {signal_name(late.signum or signal.SIGINT)} while writing the results"
-            _stopped(result, out, {**meta, **record}, record["stopped"], late.signum or signal.SIGINT)
+            stopped(result, out, {**meta, **record}, record["stopped"], late.signum or signal.SIGINT)
         if late.signum is not None:  # after the results were in place: they are complete
             raise CliError(f"interrupted by {signal_name(late.signum)} after {out} was written",
                            exit_code(late.signum))
     from ftmanip.systems.signals import SIGNALS as S
 
     if all(S.has(result, v) for v in (S.x, S.v, S.xd, S.v_hat)):
-        _print_summary(result)  # the manipulator's signals are there (not when a component is swapped for another)
-
-
-def _stopped(result, out, record, message, signum):
-    """A run stopped by ``signum``: its rows (if any) into the .partial file, ``out`` untouched;
-    raises the CliError with the signal's exit code."""
-    from ftmanip.core.interrupt import Deferred, exit_code
-
-    if result is not None and len(result):
-        with Deferred():  # a second signal does not cut the .partial file short
-            _write(result, partial_path(out), None, record)
-        message += f" in {partial_path(out)}; {out} is unchanged"
-    raise CliError(message, exit_code(signum)) from None
-
-
-def _security(a):
-    """The Security for --scheduler: the --tls-* files, else Dask's configuration; None for the
-    local cluster (which makes its own credentials)."""
-    files = {"--tls-ca-file": a.tls_ca_file, "--tls-cert": a.tls_cert, "--tls-key": a.tls_key}
-    given = {k: v for k, v in files.items() if v}
-    if a.scheduler is None:
-        if given:
-            raise CliError(f"{', '.join(given)} need(s) --scheduler: the local cluster makes its own credentials", 2)
-        return None
-    for k, v in given.items():
-        if not Path(v).is_file():
-            raise CliError(f"{k} {v}: no such file", 2)
-    from distributed import Security
-
-    if not given:
-        return Security()  # distributed.comm.tls.* of Dask's configuration, if any
-    if not (a.tls_ca_file and a.tls_cert):
-        raise CliError("--scheduler with TLS needs --tls-ca-file and --tls-cert (and --tls-key unless the "
-                       "certificate file holds the key)", 2)
-    return Security(tls_ca_file=a.tls_ca_file, tls_client_cert=a.tls_cert, tls_client_key=a.tls_key,
-                    require_encryption=True)
+        print_summary(result)  # the manipulator's signals are there (not when a component is swapped for another)
 
 
 def cmd_sweep(a):
@@ -476,7 +366,7 @@ def cmd_sweep(a):
         spec = sweep.load_spec(a.spec, samples=a.samples, stop_time=a.stop_time)
     except sweep.SpecError as exc:
         raise CliError(str(exc), 2) from None
-    security = _security(a)
+    security = tls.security(a)
     cpus = os.cpu_count() or 1
     if a.workers is not None and a.workers > cpus and a.scheduler is None:
         warnings.warn(f"--workers {a.workers} is more than the {cpus} CPU(s) here: each worker is a process of "
@@ -546,7 +436,7 @@ def _one_line(exc) -> str:
     return text if len(text) <= 1000 else quoted(text, 1000)
 
 
-COMMANDS = {"reference": cmd_reference, "plot": cmd_plot, "study": cmd_study, "build": cmd_build,
+COMMANDS = {"in-process": cmd_in_process, "reference": cmd_in_process, "plot": cmd_plot, "study": cmd_study, "build": cmd_build,
             "docs": cmd_docs, "run": cmd_run, "validate": cmd_validate, "sweep": cmd_sweep,
             "export-cross-check": cmd_export_cross_check, "export": cmd_export}
 
