@@ -23,11 +23,12 @@ T = 1.0  # past the start-up switch (0.25 s): both laws and the observers run
 @pytest.mark.parametrize("name", sorted(n for n in SYSTEMS if n != "Manipulator_paper"))  # paper: E2, diverges
 def test_cosimulation_equals_reference(built, name):
     """Every system: ftmanip run and the in-process loop (the same models, wired by the same
-    connections, in the same order) agree bit for bit in every recorded column."""
+    connections, in the same order) agree bit for bit in every recorded column, and record the
+    same columns in the same order (ftmanip.core.names.columns)."""
     system = SYSTEMS[name]
     co = simulate(ssp.ssp_path(system), stop_time=T)
     ref = inprocess.simulate(system, stop_time=T)
-    assert set(ref.dtype.names) == set(co.dtype.names)
+    assert ref.dtype.names == co.dtype.names == ("time", *inprocess.columns(system))
     assert np.array_equal(co["time"], ref["time"])
     for c in ref.dtype.names:
         assert np.array_equal(co[c], ref[c]), c

@@ -26,7 +26,7 @@ from ftmanip.core.extras import require
 
 EXAMPLES = {
     "in-process": "ftmanip in-process --system corrected --output results/in-process.csv",
-    "plot": "ftmanip plot results/reference.csv --output results/figures",
+    "plot": "ftmanip plot results/in-process.csv --output results/figures",
     "study": "ftmanip study ablation",
     "build": "ftmanip build",
     "docs": "ftmanip docs --check --fast\n  ftmanip docs --only 'study tswitch'",

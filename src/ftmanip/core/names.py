@@ -1,5 +1,6 @@
 """Element names of vector variables: element j of ``x`` is ``x[j]``, 1-based, as the FMI 2.0
-editions, the SSPs and the result columns name them; a scalar keeps its bare name."""
+editions, the SSPs and the result columns name them; a scalar keeps its bare name.  And the one
+rule for the columns of a result, ``component.output`` (the master's and the in-process loop's)."""
 
 from __future__ import annotations
 
@@ -30,3 +31,15 @@ def split(name: str) -> Tuple[str, Optional[int]]:
 def base(name: str) -> str:
     """The vector an element name belongs to (the name itself when it has no index)."""
     return split(name)[0]
+
+
+def recorded_order(outputs, connected) -> list:
+    """One component's outputs in the order a result records them: those ``connected(output)``
+    says a connection reads first, then the others, each group in declaration order."""
+    return [o for o in outputs if connected(o)] + [o for o in outputs if not connected(o)]
+
+
+def columns(components) -> list:
+    """The columns besides ``time`` of a result: ``component.output`` for each (component, its
+    outputs in :func:`recorded_order`) in component order."""
+    return [f"{c}.{o}" for c, outputs in components for o in outputs]

@@ -1,7 +1,8 @@
-"""Results: the recorder shared by ``ftmanip reference`` and ``ftmanip run``, and CSV files.
+"""Results: the recorder shared by ``ftmanip in-process`` and ``ftmanip run``, the one rule for
+their columns, and CSV files.
 
 A row at time t holds every signal at t, in columns ``component.variable[j]``; ``controller.u``
-is the command applied from t on.  Which signals a system records: ``ftmanip.systems.inprocess.columns``.
+is the command applied from t on.  The columns: ftmanip.core.names.columns.
 """
 
 from __future__ import annotations

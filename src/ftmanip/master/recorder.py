@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import ctypes
 
+from ftmanip.core.names import columns
 from ftmanip.core.results import Recorder
 
 
@@ -14,8 +15,7 @@ class OutputRecorder:
     def __init__(self, slaves: dict, n_rows: int, every: int = 1):
         self.every = every
         self._sources = [(s.out, len(s.outputs)) for s in slaves.values()]
-        columns = [f"{name}.{v}" for name, s in slaves.items() for v in s.outputs]
-        self._rec = Recorder(n_rows, columns)
+        self._rec = Recorder(n_rows, columns((name, s.outputs) for name, s in slaves.items()))
 
     def observe(self, k: int, t: float):
         """Record the row of communication point k (the caller reads every output first)."""

@@ -17,7 +17,7 @@ from __future__ import annotations
 from functools import partial
 from operator import itemgetter
 
-from ftmanip.core import graph
+from ftmanip.core import graph, names
 from ftmanip.models.dynamics import ManipulatorModel
 
 __all__ = ["Loop", "GAUSS_SEIDEL", "JACOBI"]
@@ -231,9 +231,11 @@ class Loop:
 
 
 def columns(system) -> tuple:
-    """``component.output[j]`` of every output of every component of ``system``, in order."""
-    out = []
+    """The columns of ``system``'s results, as the master records them (ftmanip.core.results):
+    every output element of every component, the connected ones of a component first."""
+    recorded = []
     for c in system.components:
-        for s in c.kind.outputs:
-            out += [f"{c.name}.{s.name}[{j}]" for j in range(1, s.size + 1)] if s.size else [f"{c.name}.{s.name}"]
-    return tuple(out)
+        read = {src_var for src, src_var, _, _ in system.connections if src == c.name}
+        outputs = [e for s in c.kind.outputs for e in names.elements(s.name, s.size)]
+        recorded.append((c.name, names.recorded_order(outputs, read.__contains__)))
+    return tuple(names.columns(recorded))

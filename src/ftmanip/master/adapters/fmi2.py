@@ -11,6 +11,7 @@ from fmpy.fmi1 import calloc, free
 from fmpy.fmi2 import (FMU2Slave, fmi2Boolean, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Integer, fmi2Real)
 
+from ftmanip.core.names import recorded_order
 from ftmanip.master.adapters.base import STATUS, Slave
 
 _double = ctypes.c_double
@@ -69,7 +70,7 @@ class Slave2(Slave):
     def layout(self, comp, connected):
         # all Real outputs, the connected ones first (read alone between recordings)
         reals = [v.name for v in comp.outputs if v.type == "Real"]
-        self.outputs = [n for n in reals if n in connected] + [n for n in reals if n not in connected]
+        self.outputs = recorded_order(reals, connected.__contains__)
         self.n_connected = sum(n in connected for n in reals)
         self.out_vr = (ctypes.c_uint * len(self.outputs))(*[comp.variables[n].vr for n in self.outputs])
         self.out = (ctypes.c_double * len(self.outputs))()

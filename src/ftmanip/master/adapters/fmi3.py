@@ -10,6 +10,7 @@ from ctypes import byref
 
 from fmpy.fmi3 import FMU3Slave
 
+from ftmanip.core.names import recorded_order
 from ftmanip.master.adapters.base import STATUS, FMUError, Slave
 
 _double = ctypes.c_double
@@ -47,11 +48,11 @@ class Slave3(Slave):
         elements = {a.vr: [e.name for e in variables.values() if e.vr == a.vr and (e.index is not None or
                                                                                     not a.is_array)]
                     for a in arrays}
-        conn = [a for a in arrays if any(n in connected for n in elements[a.vr])]
-        rest = [a for a in arrays if a not in conn]
-        self.outputs = [n for a in conn + rest for n in elements[a.vr]]
+        ordered = recorded_order(arrays, lambda a: any(n in connected for n in elements[a.vr]))
+        conn = [a for a in ordered if any(n in connected for n in elements[a.vr])]
+        self.outputs = [n for a in ordered for n in elements[a.vr]]
         self.n_connected = sum(len(elements[a.vr]) for a in conn)
-        self.out_vr = (ctypes.c_uint * len(arrays))(*[a.vr for a in conn + rest])
+        self.out_vr = (ctypes.c_uint * len(arrays))(*[a.vr for a in ordered])
         self.out = (ctypes.c_double * len(self.outputs))()
         self.size_all, self.size_connected = ctypes.c_size_t(len(self.outputs)), ctypes.c_size_t(self.n_connected)
         self.nvr_all, self.nvr_connected = ctypes.c_size_t(len(arrays)), ctypes.c_size_t(len(conn))
