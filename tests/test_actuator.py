@@ -15,7 +15,8 @@ from fmpy import simulate_fmu
 from ftmanip.systems import inprocess
 from ftmanip.models.actuator import Actuator, ActuatorParams
 from ftmanip.build.project import fmu_path
-from ftmanip.systems.catalogue import SYSTEMS, ComponentDescription, with_params
+from ftmanip.systems.catalogue import SYSTEMS
+from ftmanip.systems.description import ComponentDescription, with_params
 
 T = 1.0
 

@@ -1,4 +1,4 @@
-"""Signal names and evaluation windows, each declared once: ftmanip.systems.catalogue.Signals against the
+"""Signal names and evaluation windows, each declared once: ftmanip.systems.signals.Signals against the
 systems' components and wiring and the reference's columns; ftmanip.analysis.metrics.WINDOWS shared by
 ``ftmanip run``'s summary and a sweep's row."""
 

@@ -17,7 +17,8 @@ from ftmanip.models.plant import Plant, PlantParams
 from ftmanip.systems.scenarios import CORRECTED, ROBUST
 from ftmanip.analysis.studies import FRICTION
 from ftmanip.models.encoder import ENCODER
-from ftmanip.systems.catalogue import QUANTIZING_ENCODER, SYSTEMS, ComponentDescription, with_params, with_sensor
+from ftmanip.systems.catalogue import QUANTIZING_ENCODER, SYSTEMS
+from ftmanip.systems.description import ComponentDescription, with_params, with_sensor
 
 TWO = f"""
 systems = ["{layout.ssp_dir() / 'Manipulator_corrected.ssp'}", "{layout.ssp_dir() / 'Manipulator_baseline.ssp'}"]

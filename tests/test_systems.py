@@ -15,7 +15,8 @@ from ftmanip.models.encoder import EncoderParams
 from ftmanip.master import simulate
 from ftmanip.models.parameters import flatten, unflatten
 from ftmanip.models.encoder import ENCODER
-from ftmanip.systems.catalogue import FMU_NAMES, SYSTEMS, ComponentDescription, get, with_params, with_sensor
+from ftmanip.systems.catalogue import FMU_NAMES, SYSTEMS, get
+from ftmanip.systems.description import ComponentDescription, with_params, with_sensor
 
 T = 1.0  # past the start-up switch (0.25 s): both laws and the observers run
 

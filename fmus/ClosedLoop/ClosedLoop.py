@@ -21,6 +21,7 @@ from ftmanip.fmi.slave import FtSlave, Var, span
 from ftmanip.systems.loop import Loop
 from ftmanip.systems.description import ComponentDescription, closed_loop
 from ftmanip.systems.scenarios import CORRECTED
+from ftmanip.core import names
 from ftmanip.core.validation import positive, steps_between
 
 _SYSTEM = closed_loop(CORRECTED)
@@ -58,7 +59,7 @@ class ClosedLoop(FtSlave):
     ]
     # the dependencies of the inputs left open (plant.tau_d on plant.tau_ext)
     FEEDTHROUGH = {f"{c}.{o}": [f"{c}.{i}" for i in ins] for c, k in _KINDS.items() for o, ins in feedthrough(k).items()
-                   if all((c, i.split("[")[0]) in _OPEN for i in ins)}
+                   if all((c, names.base(i)) in _OPEN for i in ins)}
 
     def setup(self):
         get = self.get

@@ -16,6 +16,8 @@ import math
 
 import numpy as np
 
+from ftmanip.core import names
+
 
 def _median(values) -> float:
     v = [x for x in values if x is not None and math.isfinite(x)]
@@ -31,7 +33,7 @@ def _time(rows, key) -> str:
 
 
 def _joints(rows, key, spec) -> str:
-    vals = [_median([r.get(f"{key}[{j}]") for r in rows]) for j in (1, 2, 3)]
+    vals = [_median([r.get(e) for r in rows]) for e in names.elements(key)]
     return " / ".join("-" if math.isnan(v) else format(v, spec) for v in vals)
 
 

@@ -2,7 +2,7 @@
 
 "Converged at T" means: the error is at or below the threshold at every recorded sample from T
 to the end of the run, and at least ``hold`` seconds of run remain after T.  The signals are
-found by their names in the system description (ftmanip.systems.catalogue.Signals), the windows the errors
+found by their names in the system description (ftmanip.systems.signals.Signals), the windows the errors
 are measured on are :data:`WINDOWS` (for ``ftmanip run``, the sweeps, the studies and the docs).
 """
 
@@ -37,7 +37,7 @@ WINDOWS = Windows()
 def errors(result, signals=SIGNALS) -> dict:
     """Per-sample (n, 3) error arrays: tracking, velocity observer, disturbance observer (the
     last only for a controller that estimates the disturbance); ``signals``: the system's
-    names (ftmanip.systems.catalogue.SystemDescription.signals)."""
+    names (ftmanip.systems.description.SystemDescription.signals)."""
     s = signals
     out = {
         "tracking": np.abs(vector(result, s.x) - vector(result, s.xd)),

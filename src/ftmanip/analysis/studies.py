@@ -301,7 +301,8 @@ def controller_cases():
     """(case, systems): the same plant, reference and disturbance under each of
     :data:`CONTROLLERS`, nominal and under robustness factors."""
     from ftmanip.models.encoder import ENCODER
-    from ftmanip.systems.catalogue import QUANTIZING_ENCODER, SYSTEMS, ComponentDescription, with_params, with_sensor
+    from ftmanip.systems.catalogue import QUANTIZING_ENCODER, SYSTEMS
+    from ftmanip.systems.description import ComponentDescription, with_params, with_sensor
 
     systems = [SYSTEMS[name] for _, name in CONTROLLERS]
     heavier = {"manipulator": {f"m{j}": 1.1 for j in (1, 2, 3)}}

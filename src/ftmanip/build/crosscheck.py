@@ -43,6 +43,7 @@ from pathlib import Path
 import numpy as np
 
 from ftmanip.build import crosscheck_experiments
+from ftmanip.core.names import base as vector_name
 from ftmanip.build.crosscheck_experiments import CrossCheck as Experiment
 
 TOOL = "ftmanip"
@@ -418,11 +419,12 @@ def markdown(root) -> str:
         elif exp.source is None:
             inputs = ", ".join(exp.inputs) + f" = 0 at 0 and {exp.stop:g} s"
         else:
-            recorded = sorted({n.split("[")[0] for n, c in exp.inputs.items() if c is not None})
-            zero = sorted({n.split("[")[0] for n, c in exp.inputs.items() if c is None})
+            recorded = sorted({vector_name(n) for n, c in exp.inputs.items() if c is not None})
+            zero = sorted({vector_name(n) for n, c in exp.inputs.items() if c is None})
             inputs = (f"{', '.join(recorded)} of the {exp.source} loop every {exp.input_interval * 1e3:g} ms"
                       + (f"; {', '.join(zero)} = 0" if zero else ""))
-        names = sorted({c.split("[")[0] for c in exp.columns}, key=[c.split("[")[0] for c in exp.columns].index)
+        bases = [vector_name(c) for c in exp.columns]
+        names = sorted(set(bases), key=bases.index)
         lines.append(f"| `{name}` | {exp.stop:g} s, {exp.step * 1e3:g} ms | {inputs} | {', '.join(names)} "
                      f"({len(exp.columns)}) | {exp.ref_rows} | {size('_in.csv')}, {size('_ref.csv')} |")
     return "\n".join(lines)

@@ -6,59 +6,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from ftmanip.core import names
 from ftmanip.systems.signals import SIGNALS as S  # the closed loop's signals (the cross-check inputs' sources)
 
 
 def vec(name: str, source: str | None = None) -> dict:
     """{name[j]: source[j]} for j = 1..3 (source None: the input is held at zero)."""
-    return {f"{name}[{j}]": (None if source is None else f"{source}[{j}]") for j in (1, 2, 3)}
-
-
-@dataclass(frozen=True)
-class CrossCheck:
-    """The FMI Cross-Check experiment of one FMU (ftmanip.build.crosscheck writes it).
-
-    Attributes
-    ----------
-    stop, step : float
-        StopTime and StepSize (the communication step) of ``_ref.opt``; StartTime is 0.
-    columns : tuple of str
-        The variables of ``_ref.csv`` (the rules recommend at most 10).
-    source : str or None
-        The system of ``ftmanip.systems.catalogue`` whose closed loop the inputs are recorded from; None for
-        an FMU whose inputs stay at zero.
-    inputs : dict
-        {FMU input: recorded column of that loop, or None for zero}; empty for an FMU without inputs.
-    input_interval : float
-        Spacing of the rows of ``_in.csv`` (a multiple of the closed loop's step).
-    why : str
-        The reason for the choices, written into the ReadMe.
-    ref_rows : int
-        Rows of ``_ref.csv`` (evenly spaced, both ends included).
-    """
-
-    stop: float
-    step: float
-    columns: tuple
-    source: str | None = None
-    inputs: dict | None = None
-    input_interval: float | None = None
-    why: str = ""
-    ref_rows: int = 501
-
-    rel_tol = 1e-6          # required by the rules; the FMUs step with fixed RK4 / sampled laws
-
-    @property
-    def ref_every(self) -> int:
-        """Communication points per reference row."""
-        n = round(self.stop / self.step)
-        if n % (self.ref_rows - 1):
-            raise ValueError(f"stop / step = {n} is not a multiple of ref_rows - 1 = {self.ref_rows - 1}")
-        return n // (self.ref_rows - 1)
-
-    @property
-    def ref_interval(self) -> float:
-        return self.stop / (self.ref_rows - 1)
+    return {names.element(name, j): (None if source is None else names.element(source, j)) for j in names.JOINTS}
 
 
 @dataclass(frozen=True)

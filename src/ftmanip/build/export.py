@@ -12,18 +12,19 @@ from __future__ import annotations
 import shutil
 from pathlib import Path
 
+from ftmanip.core import names
 from ftmanip.core.files import atomic_path, check_output_dir
 
 
 def _ports(md, causality: str) -> str:
-    names = []
+    ports = []
     for v in md.modelVariables:
         if v.causality == causality:
-            base = v.name.split("[")[0]
-            name = f"{base}[j]" if "[" in v.name else v.name
-            if name not in names:
-                names.append(name)
-    return ", ".join(f"`{n}`" for n in names)
+            base, index = names.split(v.name)
+            name = base if index is None else f"{base}[j]"
+            if name not in ports:
+                ports.append(name)
+    return ", ".join(f"`{n}`" for n in ports)
 
 
 def readme(fmus, ssps) -> str:

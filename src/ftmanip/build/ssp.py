@@ -25,6 +25,7 @@ from functools import lru_cache
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
+from ftmanip.core import names
 from ftmanip.core import layout
 from ftmanip.core.layout import FMI3_DIR, ssp3_path
 from ftmanip.core.files import atomic_path
@@ -169,7 +170,7 @@ def array_connections(connections) -> list:
             out.append(key)
         else:
             a, ca, b, cb = key
-            out += ([(a, f"{ca}[{i}]", b, f"{cb}[{i}]") for i in idx] if None not in idx else [key])
+            out += ([(a, names.element(ca, i), b, names.element(cb, i)) for i in idx] if None not in idx else [key])
     return out
 
 

@@ -134,7 +134,7 @@ def ssp3_path(system) -> Path:
 
 
 def ssp_path(system) -> Path:
-    """The built archive of a system (a ftmanip.systems.catalogue.SystemDescription or its name)."""
+    """The built archive of a system (a ftmanip.systems.description.SystemDescription or its name)."""
     return ssp_dir() / f"{getattr(system, 'name', system)}.ssp"
 
 

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ftmanip.core import names
+
 class Recorder:
     """Preallocated rows, written once at the end (fmpy's CSV writer)."""
 
@@ -51,4 +53,4 @@ def read_csv(path) -> np.ndarray:
 
 def vector(result: np.ndarray, name: str) -> np.ndarray:
     """(n, 3) array of ``name[1..3]``, e.g. ``vector(r, "plant.x")``."""
-    return np.column_stack([result[f"{name}[{j}]"] for j in (1, 2, 3)])
+    return np.column_stack([result[e] for e in names.elements(name)])

@@ -10,6 +10,8 @@ import math
 import re
 from typing import Iterable, Sequence
 
+from ftmanip.core import names
+
 QUOTE_LIMIT = 200  # characters of a value from outside that an error line repeats
 _NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?|[+-]?(?:inf|infinity|nan)", re.I | re.A)
 
@@ -72,7 +74,7 @@ def vector3(name: str, values: Sequence, check=finite) -> tuple:
     vals = list(values) if isinstance(values, Iterable) else [values] * 3
     if len(vals) != 3:
         raise ValueError(f"{name} has {len(vals)} elements: must have 3")
-    return tuple(check(f"{name}[{j + 1}]", v) for j, v in enumerate(vals))
+    return tuple(check(names.element(name, j + 1), v) for j, v in enumerate(vals))
 
 
 def choice(name: str, value, allowed: Sequence[str]) -> str:

@@ -31,8 +31,9 @@ fails fmi3Instantiate... with one line logged):
 """
 from __future__ import annotations
 
-from typing import Dict, List, Optional, Tuple
+from typing import Dict, List, Optional
 
+from ftmanip.core import names
 from ftmanip.fmi import state as fmu_state
 
 __all__ = ["FMI3_CONTRACT", "Array", "arrays", "instantiate", "Instance", "FMI3_TYPES"]
@@ -56,14 +57,6 @@ class Array:
         return self.rows[0].name != self.name
 
 
-def _split(name: str) -> Tuple[str, Optional[int]]:
-    if name.endswith("]") and "[" in name:
-        base, _, idx = name[:-1].partition("[")
-        if idx.isdigit():
-            return base, int(idx)
-    return name, None
-
-
 def arrays(spec, kind=None) -> List[Array]:
     """The FMI 3.0 variables of a slave's table.  With the slave's component kind
     (ftmanip.models.kind.Kind, ``KindSlave.KIND``), each signal of size n is an array of dimension n over
@@ -76,8 +69,7 @@ def arrays(spec, kind=None) -> List[Array]:
     taken = set()
     if kind is not None:
         for sig in kind.signals:
-            names = [sig.name] if sig.size == 0 else [f"{sig.name}[{i}]" for i in range(1, sig.size + 1)]
-            idx = [spec.index[n] for n in names]
+            idx = [spec.index[n] for n in names.elements(sig.name, sig.size)]
             if idx != list(range(idx[0], idx[0] + len(idx))):
                 raise ValueError(f"signal {sig.name}: its rows are not consecutive")
             out.append(Array(sig.name, idx[0], [rows[i] for i in idx]))
@@ -87,11 +79,11 @@ def arrays(spec, kind=None) -> List[Array]:
         if i in taken:
             i += 1
             continue
-        base, idx = _split(rows[i].name)
+        base, idx = names.split(rows[i].name)
         j = i + 1
         if idx == 1:
             r0 = rows[i]
-            while (j < len(rows) and j not in taken and _split(rows[j].name) == (base, j - i + 1)
+            while (j < len(rows) and j not in taken and names.split(rows[j].name) == (base, j - i + 1)
                    and (rows[j].causality, rows[j].type, rows[j].variability) == (r0.causality, r0.type,
                                                                                   r0.variability)):
                 j += 1

@@ -18,6 +18,7 @@ from typing import Dict, List
 
 from pythonfmu import DefaultExperiment
 
+from ftmanip.core import names
 from ftmanip.fmi.parameters import parameter_variables, unflatten
 from ftmanip.fmi.slave import FtSlave
 from ftmanip.fmi.variables import Var, span
@@ -26,7 +27,7 @@ __all__ = ["signal_variables", "variables", "feedthrough", "lazy_outputs", "Kind
 
 
 def _elements(s) -> List[str]:
-    return [s.name] if s.size == 0 else [f"{s.name}[{i}]" for i in range(1, s.size + 1)]
+    return names.elements(s.name, s.size)
 
 
 def signal_variables(s) -> List[Var]:
@@ -35,7 +36,7 @@ def signal_variables(s) -> List[Var]:
     units = s.units
     if s.size == 0:
         return [Var(s.name, s.causality, start=starts[0], unit=units[0], description=s.description or None)]
-    return [Var(f"{s.name}[{i}]", s.causality, start=starts[i - 1], unit=units[i - 1],
+    return [Var(names.element(s.name, i), s.causality, start=starts[i - 1], unit=units[i - 1],
                 description=s.description.format(i=i) if s.description else None)
             for i in range(1, s.size + 1)]
 

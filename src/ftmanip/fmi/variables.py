@@ -5,6 +5,7 @@ import math
 from dataclasses import dataclass
 from typing import Any, Dict, List, Optional, Sequence
 
+from ftmanip.core import names
 from ftmanip.fmi.units import JOINT_UNITS
 
 __all__ = ["Var", "vec", "joints", "pairwise", "span", "check_range", "TYPES", "CAUSALITIES"]
@@ -91,7 +92,7 @@ def vec(name: str, n: int, causality: str = "local", *, start: Any = None, descr
     starts = list(start) if isinstance(start, (list, tuple)) else [start] * n
     if len(starts) != n:
         raise ValueError(f"{name}: {n} start values expected")
-    return [Var(f"{name}[{i}]", causality, start=starts[i - 1],
+    return [Var(names.element(name, i), causality, start=starts[i - 1],
                 description=description.format(i=i) if description else None, **kw)
             for i in range(1, n + 1)]
 
@@ -100,7 +101,7 @@ def joints(name: str, causality: str, quantity: str, *, start: Any = None,
            description: Optional[str] = None, **kw) -> List[Var]:
     """``name[1..3]`` with the unit of ``quantity`` for each joint (JOINT_UNITS)."""
     starts = list(start) if isinstance(start, (list, tuple)) else [start] * 3
-    return [Var(f"{name}[{i}]", causality, start=starts[i - 1], unit=JOINT_UNITS[quantity][i - 1],
+    return [Var(names.element(name, i), causality, start=starts[i - 1], unit=JOINT_UNITS[quantity][i - 1],
                 description=description.format(i=i) if description else None, **kw)
             for i in (1, 2, 3)]
 
@@ -119,7 +120,7 @@ def span(vrs: Sequence[int]) -> slice:
 
 def pairwise(outputs: str, inputs: str, n: int) -> Dict[str, List[str]]:
     """FEEDTHROUGH helper: ``outputs[j]`` depends directly on ``inputs[j]`` for j = 1..n."""
-    return {f"{outputs}[{j}]": [f"{inputs}[{j}]"] for j in range(1, n + 1)}
+    return {names.element(outputs, j): [names.element(inputs, j)] for j in range(1, n + 1)}
 
 
 def check_range(name: str, value: float, lo: float = -math.inf, hi: float = math.inf,

@@ -19,6 +19,8 @@ import dataclasses
 import math
 from typing import Any, Callable, Sequence
 
+from ftmanip.core import names
+
 # units of the three joints (joint 1 prismatic, joints 2-3 revolute), by quantity
 POSITIVE = dict(min=0.0, min_open=True)  # the range of a parameter that must be > 0
 
@@ -120,7 +122,7 @@ class Parameters:
                 vals = list(value) if isinstance(value, (tuple, list)) else [value] * 3
                 if len(vals) != 3:
                     raise ValueError(f"{f.name} has {len(vals)} elements: must have 3")
-                value = tuple(check(f"{f.name}[{j}]", x, m) for j, x in enumerate(vals, 1))
+                value = tuple(check(names.element(f.name, j), x, m) for j, x in enumerate(vals, 1))
             else:
                 value = check(f.name, value, m)
             object.__setattr__(self, f.name, value)
@@ -182,7 +184,7 @@ def declarations(cls, defaults=None, prefix: str = "") -> list[Declaration]:
         elif isinstance(value, tuple):
             units = JOINT_UNITS[m["quantity"]] if m["quantity"] else (m["unit"],) * 3
             for j, x in enumerate(value, 1):
-                out.append(Declaration(f"{f.name}[{j}]", "Real", float(x), units[j - 1],
+                out.append(Declaration(names.element(f.name, j), "Real", float(x), units[j - 1],
                                        f"{text}, joint {j}", lo, hi))
         else:
             out.append(Declaration(f.name, "Real", float(value), m["unit"], text, lo, hi))
@@ -213,7 +215,7 @@ def unflatten(cls, get: Callable[[str], Any]):
                                  + ", ".join(f"{k} ({c})" for k, c in enumerate(m["choices"])))
             kw[f.name] = m["choices"][i]
         elif isinstance(f.default, tuple):
-            kw[f.name] = tuple(get(f"{f.name}[{j}]") for j in (1, 2, 3))
+            kw[f.name] = tuple(get(e) for e in names.elements(f.name))
         else:
             kw[f.name] = get(f.name)
     return cls(**kw)

@@ -1,11 +1,8 @@
-"""The systems: one description each of the components (an FMU and its parameters) and their
-connections, over the scenarios of ftmanip.systems.scenarios.
+"""The shipped systems, each one description (ftmanip.systems.description) of its components and
+connections over a scenario of ftmanip.systems.scenarios.
 
-Everything else derives from here: the SSD/SSV sources and archives (ftmanip.build.ssp), the FMUs to
-build (:data:`FMU_NAMES`), the ClosedLoop FMU (fmus/ClosedLoop, the corrected system), the in-process reference
-loop (ftmanip.systems.inprocess) and its result columns; what reads a result (metrics, sweeps, the CLI, the
-cross-check) names its signals by :class:`Signals` (``system.signals``, :data:`SIGNALS`).  Adding a component, or swapping one, is a
-change here and in the component's own folder.
+The SSD/SSV sources and archives (ftmanip.build.ssp), the FMUs to build (:data:`FMU_NAMES`) and
+the in-process runs (ftmanip.systems.inprocess) derive from it.  A system is one line here.
 
 =============================  ==============================================================
 ``Manipulator_paper``          Section V as printed (see ftmanip.systems.scenarios.PAPER for what that is)
@@ -36,10 +33,8 @@ from ftmanip.models.adrc import ADRC_CONTROLLER, ADRCParams
 from ftmanip.models.computed_torque import COMPUTED_TORQUE_CONTROLLER, ComputedTorqueParams
 from ftmanip.models.computed_torque_pid import COMPUTED_TORQUE_PID_CONTROLLER, ComputedTorquePIDParams
 from ftmanip.models.encoder import ENCODER, EncoderParams
-from ftmanip.systems.description import (ComponentDescription, SystemDescription, closed_loop,  # noqa: F401
-                                         inserted, with_params, with_sensor)
+from ftmanip.systems.description import ComponentDescription, SystemDescription, closed_loop, inserted
 from ftmanip.systems.scenarios import CORRECTED, PAPER, ROBUST
-from ftmanip.systems.signals import SIGNALS, Signals  # noqa: F401  (the systems' signal names, re-exported)
 
 
 def _shared(cls, source) -> dict:

@@ -7,6 +7,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 
+from ftmanip.core import names
 from ftmanip.models.finite_time import FINITE_TIME_CONTROLLER
 from ftmanip.models.kind import Kind
 from ftmanip.models.parameters import flatten
@@ -82,7 +83,7 @@ def vector_connections(*wires) -> tuple:
     for w in wires:
         a, va, b = w[:3]
         vb = w[3] if len(w) > 3 else va
-        out += [(a, f"{va}[{j}]", b, f"{vb}[{j}]") for j in (1, 2, 3)]
+        out += [(a, names.element(va, j), b, names.element(vb, j)) for j in names.JOINTS]
     return tuple(out)
 
 

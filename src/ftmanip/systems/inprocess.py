@@ -40,7 +40,7 @@ def columns(system) -> tuple:
 def simulate(system, stop_time: float | None = None, step: float | None = None,
              output_interval: float | None = None, progress: bool = False, c32_as_printed: bool = False,
              algorithm: str = "gauss-seidel"):
-    """Run ``system`` (a ftmanip.systems.catalogue.SystemDescription, or a Scenario for its closed loop with
+    """Run ``system`` (a ftmanip.systems.description.SystemDescription, or a Scenario for its closed loop with
     the finite-time controller) in one process (:class:`ftmanip.systems.loop.Loop`); returns a structured
     array with ``time`` and :func:`columns`.
 

@@ -49,7 +49,7 @@ def _build(kind, params, c32_as_printed: bool):
 
 
 class Loop:
-    """The models of ``system`` (a ftmanip.systems.catalogue.SystemDescription) and their wiring.
+    """The models of ``system`` (a ftmanip.systems.description.SystemDescription) and their wiring.
 
     Parameters
     ----------

@@ -7,6 +7,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from ftmanip.core import names
+
 
 class _Signal:
     """A vector signal of :class:`Signals`: the output ``variable`` of the component in ``role``."""
@@ -48,11 +50,11 @@ class Signals:
     @staticmethod
     def column(signal: str, j: int) -> str:
         """The result column of joint ``j`` (1, 2, 3) of ``signal``."""
-        return f"{signal}[{j}]"
+        return names.element(signal, j)
 
     @staticmethod
     def columns(signal: str) -> tuple:
-        return tuple(f"{signal}[{j}]" for j in (1, 2, 3))
+        return tuple(names.elements(signal))
 
     @staticmethod
     def has(result, signal: str) -> bool:

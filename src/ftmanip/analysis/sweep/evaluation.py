@@ -19,7 +19,7 @@ def evaluate(r, window, tolerance: float, controller: dict, signals=SIGNALS) -> 
     for the default) per joint and overall, ``success`` (that maximum at most ``tolerance``), the
     convergence times, the observers' errors, the command's statistics, and the
     :func:`diagnostics` (``controller``: its beta0, beta1 and t_switch; ``signals``: the
-    system's names, ftmanip.systems.catalogue.Signals).  The default window and the observers' windows
+    system's names, ftmanip.systems.signals.Signals).  The default window and the observers' windows
     are ftmanip.analysis.metrics.WINDOWS, cut to the run's end."""
     t = r["time"]
     lo, hi = window if window else (min(WINDOWS.tracking, float(t[-1])), float(t[-1]))
