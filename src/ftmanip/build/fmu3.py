@@ -81,9 +81,10 @@ def build_fmu3(fmu2: Path, script: Path, dest_dir: Path) -> Path:
     cls = slave_class(Path(script).resolve())
     spec = cls.spec()
     with zipfile.ZipFile(fmu2) as z:
-        md2 = ET.fromstring(z.read("modelDescription.xml"))
-        model_id = md2.find("CoSimulation").get("modelIdentifier")
-        md3 = model_description3(md2, spec, model_id, getattr(cls, "KIND", None))
+        md2 = ET.fromstring(z.read("modelDescription.xml"))  # the build's identity: guid and date
+        model_id = cls.__name__
+        md3 = model_description3(cls, spec, md2.get("guid"), md2.get("generationDateAndTime"),
+                                 getattr(cls, "KIND", None))
         dest_dir.mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryDirectory(prefix="ftmanip_fmu3_") as td:
             tmp = Path(td) / f"{model_id}.fmu"

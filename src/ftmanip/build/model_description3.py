@@ -1,4 +1,5 @@
-"""The FMI 3.0 modelDescription.xml of an FtSlave, from the same table as the FMI 2.0 one.
+"""The FMI 3.0 modelDescription.xml of an FtSlave, from its class: the same table and kind as the
+FMI 2.0 one, and the FMI 2.0 edition's guid as the instantiation token.
 
 Joint vectors (rows ``x[1] .. x[3]``, :func:`ftmanip.fmi.fmi3.arrays`) become Float64 arrays of
 dimension 3; each variable has the value reference of its first row (``ftmanip.fmi.fmi3``).  FMI
@@ -40,15 +41,22 @@ def _start(r) -> str:
     return str(s)
 
 
-def model_description3(md2: Element, spec, model_identifier: str, kind=None) -> bytes:
-    """The FMI 3.0 modelDescription.xml (bytes) of the FMU whose FMI 2.0 modelDescription is ``md2``
-    (its model name, description, guid as instantiationToken, log categories and default
-    experiment are taken over), whose slave's table view is ``spec`` and whose component kind, if
-    it has one, is ``kind`` (its signals are the arrays: :func:`ftmanip.fmi.fmi3.arrays`)."""
-    keep = ("modelName", "description", "author", "version", "copyright", "license", "generationTool",
-            "generationDateAndTime")
-    attrs = {"fmiVersion": "3.0", **{k: md2.get(k) for k in keep if md2.get(k) is not None},
-             "instantiationToken": md2.get("guid")}
+def model_description3(cls, spec, token: str, generated: str, kind=None) -> bytes:
+    """The FMI 3.0 modelDescription.xml (bytes) of the slave class ``cls`` (its model identifier,
+    description, author, version, copyright, license, log categories and default experiment),
+    whose table view is ``spec`` and whose component kind, if it has one, is ``kind`` (its signals
+    are the arrays: :func:`ftmanip.fmi.fmi3.arrays`); ``token`` is the FMI 2.0 edition's guid and
+    ``generated`` its generationDateAndTime, so that both editions name one build."""
+    from pythonfmu import __version__ as pythonfmu_version
+
+    model_identifier = cls.__name__
+    attrs = {"fmiVersion": "3.0", "modelName": model_identifier}
+    for k in ("description", "author", "version", "copyright", "license"):
+        value = getattr(cls, k, None)
+        if value is not None:
+            attrs[k] = value
+    attrs.update(generationTool=f"PythonFMU {pythonfmu_version}", generationDateAndTime=generated,
+                 instantiationToken=token)
     root = Element("fmiModelDescription", attrs)
     SubElement(root, "CoSimulation", {
         "modelIdentifier": model_identifier, "canGetAndSetFMUState": "true", "canSerializeFMUState": "true",
@@ -61,17 +69,15 @@ def model_description3(md2: Element, spec, model_identifier: str, kind=None) -> 
         exps = UNITS.get(u)
         if exps is not None:
             SubElement(ue, "BaseUnit", {k: str(e) for k, e in exps.items()})
-    cats = md2.find("LogCategories")
-    if cats is not None:
+    if cls.log_categories:
         lc = SubElement(root, "LogCategories")
-        for c in cats:
-            a = {"name": c.get("name")}
-            if c.get("description"):
-                a["description"] = c.get("description")
-            SubElement(lc, "Category", a)
-    de = md2.find("DefaultExperiment")
+        for name, description in cls.log_categories.items():
+            SubElement(lc, "Category", {"name": name, **({"description": description} if description else {})})
+    de = getattr(cls, "default_experiment", None)
     if de is not None:
-        SubElement(root, "DefaultExperiment", dict(de.attrib))
+        SubElement(root, "DefaultExperiment", {k: str(v) for k, v in (
+            ("startTime", de.start_time), ("stopTime", de.stop_time), ("stepSize", de.step_size),
+            ("tolerance", de.tolerance)) if v is not None})
     mv = SubElement(root, "ModelVariables")
     time_vr = len(spec.rows)
     SubElement(mv, "Float64", {"name": "time", "valueReference": str(time_vr), "causality": "independent",
