@@ -69,7 +69,7 @@ def test_real_encoder_quantizes_what_the_controller_sees():
 @pytest.mark.parametrize("name", sorted(SYSTEMS))
 def test_recorded_signals_are_outputs_of_the_fmus(built, name):
     system = SYSTEMS[name]
-    for comp, var in inprocess.signals(system):
+    for comp, var in inprocess.outputs(system):
         md = read_model_description(str(fmu_path(system.fmus()[comp])))
         outputs = {v.name for v in md.modelVariables if v.causality == "output"}
         recorded = {c.split(".", 1)[1] for c in inprocess.columns(system) if c.startswith(f"{comp}.{var}")}

@@ -219,7 +219,7 @@ def test_controller_kind_inputs_then_outputs_all_dense():
     k = control.controller_kind("Law", "a law", ControllerParams, object, extra)
     assert isinstance(k, Kind)
     assert [s.name for s in k.inputs] == ["x", "xd", "vd", "ad"]
-    assert k.signals == (*control.CONTROLLER_INPUTS, *extra)
+    assert k.connectors == (*control.CONTROLLER_INPUTS, *extra)
     assert k.direct() == {s.name: ("x", "xd", "vd", "ad") for s in extra}
     assert k.state_outputs() == ()
     assert k.default_experiment[2] == pytest.approx(1e-4)

@@ -1,6 +1,6 @@
 """Unit tests of the kind machinery (ftmanip.models.kind) and of every kind of the registry.
 
-The Kind/Signal tests build small kinds of their own; the registry tests build each kind's model
+The Kind/Connector tests build small kinds of their own; the registry tests build each kind's model
 from its default parameters and check the Model protocol of ftmanip.models.kind: output() then
 advance(), get_state() through JSON, set_state() restoring a bit-identical continuation.
 """
@@ -15,7 +15,7 @@ from types import SimpleNamespace
 import pytest
 
 from ftmanip.models import registry
-from ftmanip.models.kind import Dependency, Kind, Signal, dense, inp, out
+from ftmanip.models.kind import Dependency, Kind, Connector, dense, inp, out
 from ftmanip.models.parameters import JOINT_UNITS
 from ftmanip.models.registry import KINDS
 
@@ -31,50 +31,50 @@ def _kind(signals, feedthrough=(), name="K"):
     return Kind(name, "a test kind", object, _Dummy, tuple(signals), tuple(feedthrough))
 
 
-# --- Signal ---------------------------------------------------------------------------------
+# --- Connector ---------------------------------------------------------------------------------
 @pytest.mark.parametrize("causality", ["in", "Output", "parameter", ""])
 def test_signal_rejects_a_causality_other_than_input_or_output(causality):
     with pytest.raises(ValueError, match=r"signal s: causality .* must be input or output"):
-        Signal("s", causality)
+        Connector("s", causality)
 
 
 def test_signal_accepts_input_and_output():
-    assert Signal("a", "input").causality == "input"
-    assert Signal("b", "output").causality == "output"
+    assert Connector("a", "input").causality == "input"
+    assert Connector("b", "output").causality == "output"
 
 
 def test_signal_rejects_an_unknown_quantity_naming_the_known_ones():
     with pytest.raises(ValueError, match="quantity 'torque' is not one of") as info:
-        Signal("s", "output", quantity="torque")
+        Connector("s", "output", quantity="torque")
     for q in JOINT_UNITS:
         assert q in str(info.value)
 
 
 @pytest.mark.parametrize("quantity", sorted(JOINT_UNITS))
 def test_units_of_a_vector_with_a_quantity_are_the_joints_units(quantity):
-    s = Signal("s", "output", quantity=quantity)
+    s = Connector("s", "output", quantity=quantity)
     assert s.units == tuple(JOINT_UNITS[quantity])
     assert len(s.units) == 3
 
 
 def test_units_of_a_scalar_with_a_quantity_is_the_first_joints_unit():
-    s = Signal("s", "output", quantity="force", size=0)
+    s = Connector("s", "output", quantity="force", size=0)
     assert s.units == (JOINT_UNITS["force"][0],)
 
 
 def test_units_with_a_unit_repeat_it_per_element():
-    assert Signal("s", "output", unit="J", size=0).units == ("J",)
-    assert Signal("s", "output", unit="K", size=2).units == ("K", "K")
-    assert Signal("s", "output", unit="V").units == ("V", "V", "V")
+    assert Connector("s", "output", unit="J", size=0).units == ("J",)
+    assert Connector("s", "output", unit="K", size=2).units == ("K", "K")
+    assert Connector("s", "output", unit="V").units == ("V", "V", "V")
 
 
 def test_units_without_quantity_or_unit_are_none():
-    assert Signal("s", "input").units == (None, None, None)
-    assert Signal("s", "input", size=0).units == (None,)
+    assert Connector("s", "input").units == (None, None, None)
+    assert Connector("s", "input", size=0).units == (None,)
 
 
 def test_quantity_wins_over_unit():
-    s = Signal("s", "output", quantity="velocity", unit="furlong")
+    s = Connector("s", "output", quantity="velocity", unit="furlong")
     assert s.units == tuple(JOINT_UNITS["velocity"])
 
 
@@ -89,13 +89,13 @@ def test_inp_and_out_set_causality_and_start():
 
 def test_reader_without_attr_reads_the_attribute_of_its_name():
     m = SimpleNamespace(x=[1.0, 2.0, 3.0], y=[9.0] * 3)
-    assert Signal("x", "output").reader()(m) == [1.0, 2.0, 3.0]
-    assert Signal("x", "output").attribute == "x"
+    assert Connector("x", "output").reader()(m) == [1.0, 2.0, 3.0]
+    assert Connector("x", "output").attribute == "x"
 
 
 def test_reader_with_attr_reads_that_attribute():
     m = SimpleNamespace(x=[1.0, 2.0, 3.0], state=[7.0, 8.0, 9.0])
-    s = Signal("x", "output", attr="state")
+    s = Connector("x", "output", attr="state")
     assert s.attribute == "state"
     assert s.reader()(m) == [7.0, 8.0, 9.0]
 
@@ -103,27 +103,27 @@ def test_reader_with_attr_reads_that_attribute():
 def test_reader_with_offset_reads_a_slice_of_the_longer_vector():
     y = [0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0]
     m = SimpleNamespace(y=y)
-    assert Signal("a", "output", attr="y", offset=0).reader()(m) == [0.0, 1.0, 2.0]
-    assert Signal("b", "output", attr="y", offset=3).reader()(m) == [3.0, 4.0, 5.0]
-    assert Signal("c", "output", attr="y", offset=5, size=2).reader()(m) == [5.0, 6.0]
+    assert Connector("a", "output", attr="y", offset=0).reader()(m) == [0.0, 1.0, 2.0]
+    assert Connector("b", "output", attr="y", offset=3).reader()(m) == [3.0, 4.0, 5.0]
+    assert Connector("c", "output", attr="y", offset=5, size=2).reader()(m) == [5.0, 6.0]
 
 
 def test_reader_with_offset_follows_the_current_value():
     m = SimpleNamespace(y=[0.0] * 6)
-    read = Signal("v", "output", attr="y", offset=3).reader()
+    read = Connector("v", "output", attr="y", offset=3).reader()
     m.y = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0]  # the model replaces its vector: the reader sees the new one
     assert read(m) == [4.0, 5.0, 6.0]
 
 
 def test_reader_of_a_scalar_with_offset_reads_one_float():
     m = SimpleNamespace(y=[0.5, 1.5, 2.5])
-    v = Signal("e", "output", attr="y", offset=2, size=0).reader()(m)
+    v = Connector("e", "output", attr="y", offset=2, size=0).reader()(m)
     assert v == 2.5 and isinstance(v, float)
 
 
 def test_reader_of_a_scalar_without_offset_reads_the_attribute():
     m = SimpleNamespace(energy=4.25)
-    assert Signal("energy", "output", size=0).reader()(m) == 4.25
+    assert Connector("energy", "output", size=0).reader()(m) == 4.25
 
 
 # --- Kind -----------------------------------------------------------------------------------
@@ -152,9 +152,9 @@ def test_kind_inputs_outputs_keep_declaration_order():
     k = _kind(sigs)
     assert [s.name for s in k.inputs] == ["p", "q"]
     assert [s.name for s in k.outputs] == ["a", "b", "c"]
-    assert k.signal("b") is sigs[2]
+    assert k.connector("b") is sigs[2]
     with pytest.raises(KeyError):
-        k.signal("nope")
+        k.connector("nope")
 
 
 def test_direct_lists_only_the_outputs_with_feedthrough():
@@ -228,13 +228,13 @@ def test_kind_is_consistent(name):
     kind = KINDS[name]
     assert kind.name == name
     # inputs and outputs partition the signals, each in declaration order
-    assert kind.inputs == tuple(s for s in kind.signals if s.causality == "input")
-    assert len(kind.inputs) + len(kind.outputs) == len(kind.signals)
-    assert [kind.signals.index(s) for s in kind.outputs] == sorted(kind.signals.index(s) for s in kind.outputs)
+    assert kind.inputs == tuple(s for s in kind.connectors if s.causality == "input")
+    assert len(kind.inputs) + len(kind.outputs) == len(kind.connectors)
+    assert [kind.connectors.index(s) for s in kind.outputs] == sorted(kind.connectors.index(s) for s in kind.outputs)
     for d in kind.feedthrough:
-        assert kind.signal(d.output).causality == "output"
-        assert all(kind.signal(i).causality == "input" for i in d.inputs)
-    for s in kind.signals:
+        assert kind.connector(d.output).causality == "output"
+        assert all(kind.connector(i).causality == "input" for i in d.inputs)
+    for s in kind.connectors:
         assert len(s.units) == max(s.size, 1)
     start, stop, step = kind.default_experiment
     assert 0.0 <= start < stop and 0.0 < step <= stop - start

@@ -94,6 +94,6 @@ def test_the_signal_variables_are_outputs_or_inputs_of_the_kinds():
     for name in VECTOR_SIGNALS:
         d = vars(Signals)[name]
         kinds = [KINDS[k] for k in roles[getattr(SIGNALS, d.role)]]
-        sigs = [k.signal(d.variable) for k in kinds if d.variable in {s.name for s in k.signals}]
+        sigs = [k.connector(d.variable) for k in kinds if d.variable in {s.name for s in k.connectors}]
         assert sigs, name
         assert all(s.size == 3 for s in sigs), name

@@ -15,7 +15,7 @@ import dataclasses
 
 from pythonfmu import DefaultExperiment
 
-from ftmanip.fmi.kind_slave import feedthrough, signal_variables
+from ftmanip.fmi.kind_slave import feedthrough, connector_variables
 from ftmanip.fmi.parameters import parameter_variables, unflatten
 from ftmanip.fmi.slave import FtSlave, Var, span
 from ftmanip.systems.loop import Loop
@@ -40,9 +40,9 @@ def _named(component, rows):
     return [dataclasses.replace(v, name=f"{component}.{v.name}") for v in rows]
 
 
-def _signal(component, s):
+def _connector(component, s):
     text = _WORDING.get((component, s.name))
-    return _named(component, signal_variables(s if text is None else dataclasses.replace(s, description=text)))
+    return _named(component, connector_variables(s if text is None else dataclasses.replace(s, description=text)))
 
 
 class ClosedLoop(FtSlave):
@@ -51,8 +51,8 @@ class ClosedLoop(FtSlave):
     author = "ftmanip"
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=_SYSTEM.stop_time, step_size=1e-2)
     VARIABLES = [
-        *[v for c, s in _INPUTS for v in _signal(c, s)],
-        *[v for c, s in _OUTPUTS for v in _signal(c, s)],
+        *[v for c, s in _INPUTS for v in _connector(c, s)],
+        *[v for c, s in _OUTPUTS for v in _connector(c, s)],
         *[v for c in _SYSTEM.components for v in _named(c.name, parameter_variables(type(c.params), c.params))],
         Var("step", "parameter", start=_SYSTEM.step, unit="s", min=0.0,
             description="internal (Gauss-Seidel) step; a host step must be a multiple of it"),

@@ -68,7 +68,7 @@ def arrays(spec, kind=None) -> List[Array]:
     rows = spec.rows
     taken = set()
     if kind is not None:
-        for sig in kind.signals:
+        for sig in kind.connectors:
             idx = [spec.index[n] for n in names.elements(sig.name, sig.size)]
             if idx != list(range(idx[0], idx[0] + len(idx))):
                 raise ValueError(f"signal {sig.name}: its rows are not consecutive")

@@ -23,15 +23,15 @@ from ftmanip.fmi.parameters import parameter_variables, unflatten
 from ftmanip.fmi.slave import FtSlave
 from ftmanip.fmi.variables import Var, span
 
-__all__ = ["signal_variables", "variables", "feedthrough", "lazy_outputs", "KindSlave"]
+__all__ = ["connector_variables", "variables", "feedthrough", "lazy_outputs", "KindSlave"]
 
 
 def _elements(s) -> List[str]:
     return names.elements(s.name, s.size)
 
 
-def signal_variables(s) -> List[Var]:
-    """The ScalarVariables of one signal of a kind."""
+def connector_variables(s) -> List[Var]:
+    """The ScalarVariables of one connector of a kind."""
     starts = list(s.start) if isinstance(s.start, (list, tuple)) else [s.start] * max(s.size, 1)
     units = s.units
     if s.size == 0:
@@ -44,15 +44,15 @@ def signal_variables(s) -> List[Var]:
 def variables(kind, defaults=None) -> List[Var]:
     """The interface table of ``kind``: its signals, then its parameters (starts: ``defaults``,
     default the parameter class's)."""
-    return [*(v for s in kind.signals for v in signal_variables(s)), *parameter_variables(kind.params, defaults)]
+    return [*(v for s in kind.connectors for v in connector_variables(s)), *parameter_variables(kind.params, defaults)]
 
 
 def feedthrough(kind) -> Dict[str, List[str]]:
     """FEEDTHROUGH of FtSlave: {output element: the input elements it depends on directly}."""
     out: Dict[str, List[str]] = {}
     for d in kind.feedthrough:
-        o = kind.signal(d.output)
-        ins = [kind.signal(n) for n in d.inputs]
+        o = kind.connector(d.output)
+        ins = [kind.connector(n) for n in d.inputs]
         for j, name in enumerate(_elements(o)):
             out[name] = [_elements(i)[j] for i in ins] if d.elementwise else [e for i in ins for e in _elements(i)]
     return out
@@ -91,7 +91,7 @@ def _sampler(output, values, ins):
 
 def _pieces(kind, VR, signals):
     """How to publish ``signals``: [(index or slice of the values, model -> value)].  Signals that
-    are views of one attribute (Signal.offset) on consecutive value references go as one slice."""
+    are views of one attribute (Connector.offset) on consecutive value references go as one slice."""
     runs = []  # [lo, hi, attribute, offset or None, size], merged where possible
     for s in sorted(signals, key=lambda s: _where(VR, s).start if s.size else _where(VR, s)):
         w = _where(VR, s)

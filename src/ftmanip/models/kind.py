@@ -1,7 +1,7 @@
 """A component kind: what an FMU of ours is, declared once and independent of the FMI version.
 
 A :class:`Kind` names the FMU, its parameter class and model class, its input and output
-:class:`Signal` s (vectors with a size and a quantity or unit, never expanded here), their direct
+:class:`Connector` s (vectors with a size and a quantity or unit, never expanded here), their direct
 feedthrough and the default experiment.  The FMU's variables, ``setup``, ``step`` and
 modelDescription derive from it (ftmanip.fmi.kind_slave for FMI 2.0, ftmanip.fmi.fmi3 for FMI
 3.0), and so does the in-process loop (ftmanip.systems.loop).  Every model class follows
@@ -17,7 +17,7 @@ from typing import Any, Dict, Optional, Protocol, Tuple
 
 from ftmanip.models.parameters import JOINT_UNITS
 
-__all__ = ["Model", "Signal", "Dependency", "Kind", "inp", "out", "dense"]
+__all__ = ["Model", "Connector", "Dependency", "Kind", "inp", "out", "dense"]
 
 
 class Model(Protocol):
@@ -26,7 +26,7 @@ class Model(Protocol):
     A model is built from its parameter set, ``Model(params)``.  Per communication step t_k:
 
     1. :meth:`output` samples the inputs at t_k; afterwards every output of the kind is the
-       model attribute of the same name (``Signal.attr``; ``Signal.offset``: a part of it).  It does not change the state: it may be
+       model attribute of the same name (``Connector.attr``; ``Connector.offset``: a part of it).  It does not change the state: it may be
        called again at the same t_k with other inputs (a master iterating, an importer setting an
        input twice) and the last call counts.
     2. :meth:`advance` commits the sample and moves the state from t_k (the master's: a plant
@@ -53,7 +53,7 @@ class Model(Protocol):
 
 
 @dataclass(frozen=True)
-class Signal:
+class Connector:
     """One input or output of a kind: a vector of ``size`` values (a scalar when ``size`` is 0).
 
     Attributes
@@ -119,15 +119,15 @@ class Signal:
         return (lambda m: get(m)[a]) if self.size == 0 else (lambda m: get(m)[a:b])
 
 
-def inp(name: str, quantity: str | None = None, description: str = "", **kw) -> Signal:
+def inp(name: str, quantity: str | None = None, description: str = "", **kw) -> Connector:
     """An input signal (start 0 unless given)."""
     kw.setdefault("start", 0.0)
-    return Signal(name, "input", quantity, description=description, **kw)
+    return Connector(name, "input", quantity, description=description, **kw)
 
 
-def out(name: str, quantity: str | None = None, description: str = "", **kw) -> Signal:
+def out(name: str, quantity: str | None = None, description: str = "", **kw) -> Connector:
     """An output signal."""
-    return Signal(name, "output", quantity, description=description, **kw)
+    return Connector(name, "output", quantity, description=description, **kw)
 
 
 @dataclass(frozen=True)
@@ -154,7 +154,7 @@ class Kind:
         The parameter class (ftmanip.models.parameters.Parameters); its fields are the FMU's parameters.
     model : type
         The model class, following :class:`Model`; built as ``model(params)``.
-    signals : tuple of Signal
+    connectors : tuple of Connector
         Inputs and outputs in declaration order (the FMI 2.0 value references follow it).
     feedthrough : tuple of Dependency
         The direct dependencies; an output not listed depends on no input.
@@ -166,15 +166,15 @@ class Kind:
     description: str
     params: type
     model: type
-    signals: Tuple[Signal, ...]
+    connectors: Tuple[Connector, ...]
     feedthrough: Tuple[Dependency, ...] = ()
     default_experiment: Tuple[float, float, float] = (0.0, 10.0, 1e-3)
     author: str = "ftmanip"
-    _index: Dict[str, Signal] = field(default=None, init=False, repr=False, compare=False)
+    _index: Dict[str, Connector] = field(default=None, init=False, repr=False, compare=False)
 
     def __post_init__(self):
-        index = {s.name: s for s in self.signals}
-        if len(index) != len(self.signals):
+        index = {s.name: s for s in self.connectors}
+        if len(index) != len(self.connectors):
             raise ValueError(f"kind {self.name}: duplicate signal names")
         for d in self.feedthrough:
             if d.output not in index or index[d.output].causality != "output":
@@ -185,21 +185,21 @@ class Kind:
         object.__setattr__(self, "_index", index)
 
     @property
-    def inputs(self) -> Tuple[Signal, ...]:
-        return tuple(s for s in self.signals if s.causality == "input")
+    def inputs(self) -> Tuple[Connector, ...]:
+        return tuple(s for s in self.connectors if s.causality == "input")
 
     @property
-    def outputs(self) -> Tuple[Signal, ...]:
-        return tuple(s for s in self.signals if s.causality == "output")
+    def outputs(self) -> Tuple[Connector, ...]:
+        return tuple(s for s in self.connectors if s.causality == "output")
 
-    def signal(self, name: str) -> Signal:
+    def connector(self, name: str) -> Connector:
         return self._index[name]
 
     def direct(self) -> Dict[str, Tuple[str, ...]]:
         """{output: the inputs it depends on directly}, outputs with none left out."""
         return {d.output: d.inputs for d in self.feedthrough}
 
-    def state_outputs(self) -> Tuple[Signal, ...]:
+    def state_outputs(self) -> Tuple[Connector, ...]:
         """The outputs that depend on no input and are published every step (not lazy)."""
         direct = self.direct()
         return tuple(s for s in self.outputs if s.name not in direct and not s.lazy)

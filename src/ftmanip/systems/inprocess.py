@@ -26,7 +26,7 @@ def _system(system) -> SystemDescription:
     return closed_loop(system) if isinstance(system, Scenario) else system
 
 
-def signals(system) -> tuple:
+def outputs(system) -> tuple:
     """(component, output) recorded by :func:`simulate` for ``system`` (a SystemDescription or a
     Scenario): every output of every component's kind (ftmanip.models.kind), in component order."""
     return tuple((c.name, s.name) for c in _system(system).components for s in c.kind.outputs)

@@ -81,7 +81,7 @@ class Loop:
         wires: dict = {}
         for src, sv, dst, dv in system.connections:
             (so, si), (di, dj) = _element(sv), _element(dv)
-            sig = self.kinds[dst].signal(di)
+            sig = self.kinds[dst].connector(di)
             slots = wires.setdefault((dst, di), [None] * max(sig.size, 1))
             slots[dj or 0] = (src, so, si)
         for (dst, di), slots in wires.items():
@@ -131,7 +131,7 @@ class Loop:
                 if how != "fixed":
                     for src, out, e in (arg if how == "parts" else [(*arg, None)]):
                         if (src, out) not in self.values:
-                            size = self.kinds[src].signal(out).size
+                            size = self.kinds[src].connector(out).size
                             self.values[(src, out)] = [0.0] * size if size else 0.0
         self._jacobi = algorithm == JACOBI
         self._connected = sorted(connected, key=lambda k: (pos[k[0]], k[1]))
@@ -140,8 +140,8 @@ class Loop:
                       [((name, o), a) for o, a in outs]) for name, model, getters, conn, outs, _ in self._plan]
         self._again = [(model.output, self._fetcher(getters)) for _, model, getters, _, _, again in self._plan if again]
         self._advance = [model.advance for _, model, _, _, _, _ in self._plan]
-        self._vectors = [k for k in self._connected if self.kinds[k[0]].signal(k[1]).size]
-        self._scalars = [k for k in self._connected if not self.kinds[k[0]].signal(k[1]).size]
+        self._vectors = [k for k in self._connected if self.kinds[k[0]].connector(k[1]).size]
+        self._scalars = [k for k in self._connected if not self.kinds[k[0]].connector(k[1]).size]
 
     def _fetcher(self, getters):
         """fetch(): the inputs of one component (a sequence, in its kind's input order)."""
