@@ -75,3 +75,20 @@ def test_no_module_hands_out_paths_but_layout():
         assert not hasattr(build, name), name
     getattrs = sorted(str(p.relative_to(SRC)) for p in SRC.rglob("*.py") if "\ndef __getattr__(" in p.read_text())
     assert getattrs == ["fmi/__init__.py"]
+
+
+def test_the_readme_layout_is_the_trees():
+    """The README's table of the packages is generated from the tree (``ftmanip docs --only layout``):
+    one row per package, in layer order, each saying what lives there."""
+    import re
+
+    from ftmanip.analysis.report import layout_table
+
+    readme = (ROOT / "README.md").read_text()
+    block = re.search(r"<!-- ftmanip docs: layout -->\n(.*?)\n<!-- end -->", readme, re.S)
+    assert block and block.group(1) == layout_table()
+    packages = sorted(p.parent.relative_to(SRC).as_posix() for p in SRC.rglob("__init__.py")
+                      if "__pycache__" not in p.parts and p.parent != SRC)
+    rows = re.findall(r"^\| `([\w/]+)/` \| (.+?) \|", block.group(1), re.M)
+    assert sorted(r for r, _ in rows) == packages
+    assert all(len(text) > 20 for _, text in rows)

@@ -19,7 +19,7 @@ def test_every_block_in_the_docs_has_a_generator():
     assert names, "no generated blocks in the docs"
     for n in names:
         kind, _, arg = n.partition(" ")
-        assert kind in ("study", "summary", "sweep", "tuning", "bench", "crosscheck", "fmus", "external"), n
+        assert kind in ("study", "summary", "sweep", "tuning", "bench", "crosscheck", "fmus", "layout", "external"), n
         if kind == "study":
             assert arg in studies.STUDIES, n
         if kind in ("sweep", "tuning", "bench"):

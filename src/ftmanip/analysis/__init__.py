@@ -1,2 +1,2 @@
-"""The analysis: metrics, studies, sweeps on Dask, tuning, sensitivity, comparison, the generated
-reports, plots and the other masters.  May import every layer but the CLI."""
+"""Working on results: metrics, studies, robustness sweeps, tuning, sensitivity, comparison, plots,
+the generated reports and the other masters (fmpy, libcosim, Ecos)."""

@@ -11,7 +11,7 @@ generates it::
 Block names: ``study NAME`` (a table of ftmanip.analysis.studies), ``summary`` (the convergence line of
 ``ftmanip run``), ``sweep SPEC`` (the tables of a robustness study, ftmanip.analysis.sweep.markdown),
 ``crosscheck`` (the experiments of ``ftmanip export-cross-check`` and the committed references'
-sizes), ``bench SCRIPT ARGS`` (what ``python benchmarks/SCRIPT ARGS`` prints: timings, machine-dependent,
+sizes), ``fmus`` (the README's table of the FMUs), ``layout`` (the README's table of the packages), ``bench SCRIPT ARGS`` (what ``python benchmarks/SCRIPT ARGS`` prints: timings, machine-dependent,
 so regenerated but never checked), ``external ARGS`` (what ``python -m ftmanip.analysis.other_masters ARGS``
 prints: other masters against ours, timed, never checked).
 ``ftmanip docs --check`` regenerates and compares instead of writing; the tests check every fast
@@ -64,7 +64,7 @@ def is_fast(name: str) -> bool:
     kind, _, arg = name.partition(" ")
     if kind == "study":
         return arg in STUDIES and STUDIES[arg][1]
-    return kind in ("summary", "crosscheck", "fmus")
+    return kind in ("summary", "crosscheck", "fmus", "layout")
 
 
 def generate(name: str, root: Path, check: bool = False) -> str:
@@ -98,6 +98,8 @@ def generate(name: str, root: Path, check: bool = False) -> str:
         return markdown(root)
     if kind == "fmus":
         return fmu_table()
+    if kind == "layout":
+        return layout_table()
     if kind == "external":
         p = subprocess.run([sys.executable, "-m", "ftmanip.analysis.other_masters", *shlex.split(arg)], cwd=root,
                            capture_output=True, text=True)
@@ -115,7 +117,7 @@ def generate(name: str, root: Path, check: bool = False) -> str:
             raise ValueError(f"generated block {name!r}: {script} failed: "
                              f"{(p.stderr.strip().splitlines() or ['no output'])[-1]}")
         return p.stdout.strip()
-    raise ValueError(f"generated block {name!r}: unknown kind {kind!r} (allowed: study, summary, sweep, tuning, bench, crosscheck, fmus, external)")
+    raise ValueError(f"generated block {name!r}: unknown kind {kind!r} (allowed: study, summary, sweep, tuning, bench, crosscheck, fmus, layout, external)")
 
 
 # what an FMU's outputs are, in a few words, where its signal names do not say it (the README's table)
@@ -145,6 +147,27 @@ def fmu_table() -> str:
         rows.append(f"| `{name}` | {names(k.inputs)} | {outs} | {editions(name)} | [fmus/{name}/readme.md](fmus/{name}/readme.md) |")
     rows.append("| `ClosedLoop` (the corrected system in one FMU) | `plant.tau_ext[j]` | every output as "
                 f"`component.variable[j]` | {editions('ClosedLoop')} | [fmus/ClosedLoop/readme.md](fmus/ClosedLoop/readme.md) |")
+    return "\n".join(rows)
+
+
+def layout_table() -> str:
+    """The README's table of the package: one row per package in layer order (``ftmanip.LAYERS``),
+    its subpackages after it, with what lives there (the first paragraph of its ``__init__``
+    docstring) and the layers it may import besides its own."""
+    import ast
+
+    import ftmanip
+
+    top = Path(ftmanip.__file__).parent
+    rows = ["| package | what lives there | imports, besides its own layer |", "|---|---|---|"]
+    for i, layer in enumerate(ftmanip.LAYERS):
+        below = ", ".join(f"`{n}`" for n in ftmanip.LAYERS[:i]) or "nothing of ftmanip"
+        inits = sorted((p for p in (top / layer).rglob("__init__.py") if "__pycache__" not in p.parts),
+                       key=lambda p: p.parent.relative_to(top).parts)
+        for init in inits:
+            doc = ast.get_docstring(ast.parse(init.read_text())) or ""
+            text = " ".join(doc.split("\n\n")[0].split())
+            rows.append(f"| `{init.parent.relative_to(top).as_posix()}/` | {text} | {below} |")
     return "\n".join(rows)
 
 

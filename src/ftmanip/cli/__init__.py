@@ -1,1 +1,2 @@
-"""The command line over the library (``ftmanip``).  May import every layer."""
+"""The command line over the library: the parser and commands, the run-output policy, the sweep's
+TLS set-up."""

@@ -1,4 +1,5 @@
-"""FMI 2.0 co-simulation glue of the ftmanip FMUs (pythonfmu 0.7.0).
+"""The FMI glue every FMU bundles: the slave base on pythonfmu 0.7.0, variable tables, units,
+parameters, state, the kind slaves, the FMI 3.0 instance and the status shim's native sources.
 
 The slave base and its table helpers::
 
@@ -7,7 +8,7 @@ The slave base and its table helpers::
 Modules: ``slave`` (FtSlave, the life cycle), ``variables`` (table rows), ``units``,
 ``parameters`` (parameter rows from ftmanip.models.parameters), ``spec`` (per-class table view),
 ``spans`` and ``handover`` (for the status shim's fast path), ``state`` (FMU state as JSON),
-``model_description``; ``build``, ``validate`` and ``readme`` for building and checking FMUs.
+``model_description``.  Building and checking FMUs is ftmanip.build's.
 """
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-"""The ftmanip co-simulation master: system loader, FMU adapters, stepping algorithm and recorders."""
+"""Our co-simulation master on fmpy: the SSP loader, the FMU adapters (FMI 2.0 and 3.0), the
+stepping algorithm (Gauss-Seidel, Jacobi, its C loop), overrides and recorders; it runs any FMU."""
 
 from ftmanip.master.adapters import FMUError
 from ftmanip.master.algorithm import ALGORITHMS, GAUSS_SEIDEL, JACOBI, FixedStepAlgorithm, dependency_order

@@ -1,3 +1,4 @@
-"""The models: the paper's plant, trajectory and control laws, the sensors and the drive, each
-component one module with its parameters, its model and its kind; FMI-neutral plain Python.
-May import core."""
+"""The models in plain Python, FMI-neutral: the kind machinery and parameter declarations, the
+arm's dynamics and observers, and one module per component (plant, trajectory, the four
+controllers, encoder, actuator) holding its parameters, its model and its kind; the registry of
+kinds."""

@@ -1,2 +1,2 @@
-"""The systems: scenarios, the descriptions of components and connections, the signal names and
-the in-process loop that steps a description.  May import core and models."""
+"""The systems: scenarios, system descriptions (components and connections), the catalogue of
+shipped systems, the signal names, and the in-process loop that steps a description without FMI."""
