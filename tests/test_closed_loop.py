@@ -68,9 +68,14 @@ def test_reference_trajectory_exceeds_stroke_E6():
 
 
 def test_step_convergence():
-    """Halving the step does not make the tracking error worse (coarse check at 4 s)."""
+    """The velocity observer's error (max |v_hat - v| for t >= 5 s) falls as h^2 as the step
+    halves: the observed order of each halving, log2 e(h) / e(h/2), lies within 0.2 of 2 (the
+    super-twisting observer's implicit discretisation, S1; docs/paper-reproduction.md's step study)."""
+    import math
+
     errs = []
-    for h in (5e-4, 2e-4, 1e-4):
-        r = inprocess.simulate(CORRECTED, step=h, output_interval=max(h, 1e-3))
-        errs.append(metrics.summarize(r).velocity_max)
-    assert max(errs[2]) <= max(errs[0])
+    for h in (1e-3, 5e-4, 2.5e-4):
+        r = inprocess.simulate(CORRECTED, step=h, output_interval=1e-3)
+        errs.append(max(metrics.summarize(r).velocity_max))
+    orders = [math.log2(a / b) for a, b in zip(errs, errs[1:])]
+    assert all(abs(p - 2.0) < 0.2 for p in orders), orders

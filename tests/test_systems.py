@@ -83,10 +83,14 @@ def test_parameters_round_trip_through_their_fmi_names(name):
         assert unflatten(type(c.params), flat.__getitem__) == c.params, c.name
 
 
-def test_fmu_list_and_lookup():
-    assert FMU_NAMES == ("Manipulator3DOF", "FiniteTimeController", "ReferenceTrajectory",
-                         "ComputedTorqueController", "Encoder", "ComputedTorquePIDController", "ADRCController",
-                         "Actuator")
+def test_every_kind_is_used_and_every_fmu_has_its_folder_and_lookup():
+    """The FMUs to build are exactly the registry's kinds (each used by some system), each with its
+    slave script under fmus/, and they are the slave scripts there but ClosedLoop's."""
+    from ftmanip.build.fmu import slave_scripts
+    from ftmanip.models.registry import KINDS
+
+    assert sorted(FMU_NAMES) == sorted(KINDS) and len(set(FMU_NAMES)) == len(FMU_NAMES)
+    assert sorted(p.stem for p in slave_scripts()) == sorted([*FMU_NAMES, "ClosedLoop"])
     assert get("baseline") is SYSTEMS["Manipulator_baseline"]
     with pytest.raises(ValueError, match="'corrected', 'paper'|'paper', 'corrected'"):
         get("nonesuch")
