@@ -3,7 +3,7 @@
 1. Pure-Python scalar arithmetic against numpy for the 3x3 dynamics (ftmanip.models.dynamics).
 2. The plant's RK4 sub-step against scipy's solve_ivp over one communication step (ftmanip.models.plant).
 3. The plant's right-hand side written out against the same through the model's primitives
-   (forward_dynamics and the disturbance); tests/test_plant.py pins the two together.
+   (forward_dynamics and the disturbance); tests/models/test_plant.py pins the two together.
 """
 
 import timeit

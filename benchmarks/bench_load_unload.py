@@ -10,7 +10,7 @@ fmpy's modules, the FMU's Python) it prints the RSS growth (VmRSS of /proc/self/
 mapping (from /proc/self/smaps), the FMU binaries still mapped (distinct files named
 pythonfmu-export.so or binaries/linux64/<FMU>.so in /proc/self/maps, and how many are deleted),
 and what Python holds (objects tracked by the garbage collector, classes).
-Bounded in tests/test_load_unload.py.
+Bounded in tests/fmi/test_load_unload.py.
 """
 from __future__ import annotations
 

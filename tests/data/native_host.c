@@ -1,4 +1,4 @@
-/* A minimal non-Python FMI 2.0 co-simulation host for tests/test_native_host.py:
+/* A minimal non-Python FMI 2.0 co-simulation host for tests/native/test_native_host.py:
  *   native_host <unzipped FMU dir> <modelIdentifier> <guid> <steps> <h> <vr>...
  * instantiates, initialises, makes <steps> doSteps of <h> and prints the Reals <vr>... with %.17g,
  * after a first line "fast=<ftmanipFastPath(c)>" (-1 without that ftmanip shim symbol).

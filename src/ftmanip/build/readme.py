@@ -11,7 +11,7 @@
     python -m ftmanip.build.readme --check    # exit 1 if a committed table is stale
     python -m ftmanip.build.readme --references   # also rewrite the input and reference CSVs
 
-tests/test_fmus.py checks the committed tables, tests/test_cross_check.py the committed CSVs.
+tests/fmi/test_fmus.py checks the committed tables, tests/build/test_cross_check.py the committed CSVs.
 """
 from __future__ import annotations
 

@@ -27,7 +27,7 @@ from ftmanip.models.parameters import POSITIVE, Parameters, nested, param
 from ftmanip.models.control import controller_kind, controller_outputs
 
 # the corrected scenario's joint 1 limits (scenarios.JOINT1_U_UPPER / _LOWER, E3), repeated rather
-# than imported so that scenarios.py may import this module (tests/test_baseline.py checks them)
+# than imported so that scenarios.py may import this module (tests/models/test_baseline.py checks them)
 _JOINT1_U_UPPER = 224.0
 _JOINT1_U_LOWER = 163.0
 

@@ -4,7 +4,7 @@ command (zero-order hold).
 Integration is classical RK4 on sub-steps no longer than ``max_step``.  Why not scipy: a
 ``solve_ivp`` call per 1e-4 s communication step costs about 75 us against about 3.6 us for one
 RK4 sub-step here (``python benchmarks/bench_kernels.py``), and at max_step = 1e-4 s RK4 matches a
-solve_ivp(rtol=1e-10) solution to about 1e-9 (``tests/test_plant.py``).
+solve_ivp(rtol=1e-10) solution to about 1e-9 (``tests/models/test_plant.py``).
 """
 
 from __future__ import annotations
@@ -162,7 +162,7 @@ class Plant:
 
         Written out rather than through ``model.forward_dynamics`` and the disturbance: about half
         the cost per call, four calls per RK4 sub-step, which is some 2 us of a 25 us macro step
-        (``python benchmarks/bench_kernels.py``); tests/test_plant.py pins the two together."""
+        (``python benchmarks/bench_kernels.py``); tests/models/test_plant.py pins the two together."""
         x1, x2, x3, v1, v2, v3 = y
         d = self.dist
         base = d.dist_offset + d.dist_amp * _sin(d.dist_freq * t)

@@ -1,5 +1,5 @@
 """A non-Python host: a small C program (tests/data/native_host.c) loads ClosedLoop.fmu (the
-corrected system in one FMU), with libpython preloaded (tests/test_c_hosts.py runs the FMUs with
+corrected system in one FMU), with libpython preloaded (tests/build/test_c_hosts.py runs the FMUs with
 no preload).  It must compute exactly what fmpy computes in-process, with the status shim's fast
 path on (which hands each slave over by OS thread: a non-Python host gets a fresh Python thread
 state per call) and off, and exit cleanly."""
@@ -16,7 +16,7 @@ from fmpy.fmi2 import FMU2Slave
 from ftmanip.core import layout
 from ftmanip.native.toolchain import CompilerMissing, find_c_compiler
 
-SRC = Path(__file__).with_name("data") / "native_host.c"
+SRC = (Path(__file__).resolve().parents[1] / "data") / "native_host.c"
 STEPS, H = 50, 0.01
 OUTPUTS = ("plant.x[1]", "plant.x[2]", "plant.x[3]", "controller.u[1]", "controller.u[3]")
 

@@ -329,7 +329,7 @@ def test_systems_by_name_or_relative_to_the_spec(built, tmp_path):
     spec = sweep.load_spec(tmp_path / "sub" / "spec.toml")
     assert spec.systems == (ssp_module.ssp_path("Manipulator_robust"), tmp_path / "sub" / "../mine.ssp",
                             tmp_path / "sub" / "local" / "A.ssp")
-    shipped = sweep.load_spec(Path(__file__).parents[1] / "studies" / "friction.toml")
+    shipped = sweep.load_spec(Path(__file__).parents[2] / "studies" / "friction.toml")
     assert [p.name for p in shipped.systems] == ["Manipulator_corrected.ssp", "Manipulator_robust.ssp",
                                                   "Manipulator_baseline.ssp", "Manipulator_pid.ssp",
                                                   "Manipulator_adrc.ssp"]

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 DOCS = sorted([ROOT / "README.md", *ROOT.glob("docs/**/*.md"), *ROOT.glob("fmus/*/readme.md")])
 SOURCES = sorted([*ROOT.glob("src/**/*.py"), *ROOT.glob("src/**/*.c"), *ROOT.glob("benchmarks/*.py")])
 MACHINE = re.compile(r"(?<![\w.$])(/(work|root|home|tmp|opt|Users)/|[A-Z]:\\\\)|site-packages/|\.pyenv/")

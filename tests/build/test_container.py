@@ -16,12 +16,12 @@ from fmpy.util import read_csv
 from ftmanip.core import layout
 from ftmanip.master import simulate
 from ftmanip.systems.catalogue import SYSTEMS
-from test_generic_master import require
+from hosts import require
 
 FMU = layout.fmu_dir() / "ClosedLoop.fmu"
 SYSTEM = SYSTEMS["Manipulator_corrected"]
 BIN = Path(sys.executable).parent
-FMUSIM = Path(__file__).resolve().parents[1].parent / "shared" / "hosts" / "bin" / "fmusim"
+FMUSIM = Path(__file__).resolve().parents[2].parent / "shared" / "hosts" / "bin" / "fmusim"
 
 
 def same_times(a, b):

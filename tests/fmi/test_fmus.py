@@ -233,7 +233,7 @@ MISMATCH_SCRIPT = textwrap.dedent("""
     pkg = tmp / "pkg" / "ftmanip"
     shutil.copytree(default_package_dir(), pkg, ignore=shutil.ignore_patterns("__pycache__"))
     with open(pkg / "models" / "trajectory.py", "a") as f:
-        f.write("\\n# modified copy (tests/test_fmus.py)\\n")
+        f.write("\\n# modified copy (tests/fmi/test_fmus.py)\\n")
     fmu = build_fmu(layout.fmu_dir() / "ReferenceTrajectory" / "ReferenceTrajectory.py", tmp / "out", package_dir=pkg)
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import (FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE,
@@ -742,7 +742,7 @@ def test_standalone_simulate_exits_0(jobs, name):
     assert rc == 0, err
     assert "error" not in (out + err).lower(), out + err
     # the reference results (fmus/<Name>/<Name>_ref.csv) are the cross-check export's:
-    # tests/test_cross_check.py
+    # tests/build/test_cross_check.py
 
 
 # ==================================================================================== CLI, RSS

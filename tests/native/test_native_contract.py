@@ -16,7 +16,7 @@ from ftmanip.build import fmu as fmi_build
 from ftmanip.fmi import handover
 from ftmanip.native.toolchain import find_c_compiler
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 FILES = (*fmi_build.SHIM_SOURCES, fmi_build.SHIM_HEADER)
 SOURCE = "\n".join(f.read_text() for f in FILES)
 

@@ -31,7 +31,7 @@ from ftmanip.build import readme as rd  # noqa: E402
 
 NAMES = tuple(xc.EXPERIMENTS)
 WITH_INPUTS = tuple(n for n, e in xc.EXPERIMENTS.items() if e.source is not None)  # recorded inputs
-CHECKER = Path(__file__).resolve().parents[1].parent / "shared" / "hosts" / "bin" / "fmuCheck.linux64"
+CHECKER = Path(__file__).resolve().parents[2].parent / "shared" / "hosts" / "bin" / "fmuCheck.linux64"
 CLEAN = {k: v for k, v in os.environ.items() if k not in ("LD_PRELOAD", "PYTHONHOME", "PYTHONPATH", "FTMANIP_LIBPYTHON")}
 
 
@@ -172,7 +172,7 @@ def test_importer_run_per_opt_passes_the_band_check(runs, name):
 def test_compliance_checker_with_the_input_file_is_clean_and_passes(repo, checker, runs, name):
     """Rule 9.1.2: the FMI Compliance Checker run with _in.csv reports nothing, and its result (a
     C importer's, 500 output points) passes the band check too."""
-    from test_generic_master import require
+    from hosts import require
 
     require(CHECKER)
     thread, work, out = checker

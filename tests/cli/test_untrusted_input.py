@@ -595,7 +595,7 @@ def test_absurd_requests_are_refused_up_front(work, args, fragment):
 @pytest.fixture
 def checkout(tmp_path):
     """An unbuilt copy of the sources (fmus/, ssp/, src/), run with PYTHONPATH."""
-    root = Path(__file__).resolve().parents[1]
+    root = Path(__file__).resolve().parents[2]
     dest = tmp_path / "checkout"
     ignore = shutil.ignore_patterns("*.fmu", "*.ssp", "__pycache__", "*.egg-info")
     for d in ("fmus", "ssp", "src"):

@@ -15,9 +15,9 @@ from pathlib import Path
 import pytest
 
 from ftmanip.fmi.handover import NATIVE_CONTRACT
-from test_c_hosts import CLEAN, host
+from hosts import CLEAN, host
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _pip(*args, cwd=None, timeout=600):

@@ -13,7 +13,7 @@ import pytest
 from fmpy.util import read_csv
 
 from ftmanip.core import layout
-from test_generic_master import REFERENCE_FMUS, require
+from hosts import REFERENCE_FMUS, require
 
 CORRECTED = layout.ssp_dir() / "Manipulator_corrected.ssp"
 BASELINE = layout.ssp_dir() / "Manipulator_baseline.ssp"

@@ -21,31 +21,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
+from hosts import REFERENCE_FMUS, require, run_cli  # noqa: F401
 from fmpy import read_model_description
 from fmpy.util import read_csv
 from lxml import etree
 
 from ftmanip.build.ssp import validate_ssp
 
-REFERENCE_FMUS = Path(__file__).resolve().parents[1].parent / "shared" / "hosts" / "reference-fmus"
 SSV_NS = {"ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues"}
-
-
-def require(path: Path) -> Path:
-    """``path`` if it exists; otherwise skip, or fail under CI (CI=true), where it must be there."""
-    if path.exists():
-        return path
-    message = f"{path} is missing (../shared/hosts beside the checkout: the C hosts and Reference FMUs)"
-    if os.environ.get("CI") == "true":
-        pytest.fail(message + "; CI must provide it", pytrace=False)
-    pytest.skip(message)
-
-
-def run_cli(*args) -> subprocess.CompletedProcess:
-    p = subprocess.run([sys.executable, "-m", "ftmanip.cli", "run", *map(str, args)],
-                       check=False, capture_output=True, text=True, timeout=120)
-    assert p.returncode == 0, f"ftmanip run {' '.join(map(str, args))} exited {p.returncode}:\n{p.stderr}"
-    return p
 
 
 # --- 1. two C Reference FMUs ---------------------------------------------------------------------

@@ -11,7 +11,7 @@ import pytest
 
 from ftmanip.analysis import report, studies
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_every_block_in_the_docs_has_a_generator():

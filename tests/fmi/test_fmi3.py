@@ -36,7 +36,7 @@ from ftmanip.master import simulate
 from ftmanip.systems.inprocess import columns
 from ftmanip.systems.scenarios import CORRECTED
 from ftmanip.build.ssp import ssp3_path, ssp_path, validate_ssp
-from test_generic_master import REFERENCE_FMUS, require, run_cli
+from hosts import REFERENCE_FMUS, require, run_cli
 
 JOINTS = re.compile(r"^(.*)\[([123])\]$")
 

@@ -14,14 +14,8 @@ import pytest
 from fmpy.util import read_csv
 
 from ftmanip.build.project import FMU_NAMES, fmu3_path, fmu_path
-from test_generic_master import require
+from hosts import CLEAN, HOSTS, host, require  # noqa: F401
 
-HOSTS = Path(__file__).resolve().parents[1].parent / "shared" / "hosts" / "bin"
-CLEAN = {k: v for k, v in os.environ.items() if k not in ("LD_PRELOAD", "PYTHONHOME", "PYTHONPATH", "FTMANIP_LIBPYTHON")}
-
-
-def host(name) -> str:
-    return str(require(HOSTS / name))
 
 
 @pytest.mark.parametrize("name", FMU_NAMES)
