@@ -92,9 +92,23 @@ def runtime_files(package_dir: Path, scripts=None) -> list[str]:
     """The files an FMU bundles: the import closure of the slave scripts (default: the project's)
     and of the FMI 3.0 front end, the package's ``__init__`` and the guard (pasted into every slave
     module).  One list for every FMU, so that FMUs built together share one build id."""
-    sources = [Path(s).read_text() for s in (slave_scripts() if scripts is None else scripts)]
-    closure = runtime_closure([*sources, FRONT_END_IMPORTS], package_dir)
-    return sorted(closure | {"__init__.py", "fmi/_guard.py"})
+    package_dir = Path(package_dir)
+    scripts = slave_scripts() if scripts is None else [Path(s) for s in scripts]
+    # the closure is parsed once per state of the sources (``ftmanip build`` asks for every FMU)
+    key = (str(package_dir), *map(_stamp, sorted(package_dir.rglob("*.py"))), None, *map(_stamp, scripts))
+    if key not in _RUNTIME_FILES:
+        closure = runtime_closure([*(s.read_text() for s in scripts), FRONT_END_IMPORTS], package_dir)
+        _RUNTIME_FILES.clear()
+        _RUNTIME_FILES[key] = sorted(closure | {"__init__.py", "fmi/_guard.py"})
+    return list(_RUNTIME_FILES[key])
+
+
+_RUNTIME_FILES: dict = {}
+
+
+def _stamp(path: Path) -> tuple:
+    st = path.stat()
+    return str(path), st.st_mtime_ns, st.st_size
 
 
 def ftmanip_imports(source: str, module: str = "") -> set[str]:
