@@ -92,3 +92,9 @@ def test_the_readme_layout_is_the_trees():
     rows = re.findall(r"^\| `([\w/]+)/` \| (.+?) \|", block.group(1), re.M)
     assert sorted(r for r, _ in rows) == packages
     assert all(len(text) > 20 for _, text in rows)
+
+
+def test_no_source_file_is_over_600_lines():
+    sizes = {str(p.relative_to(SRC)): len(p.read_text(errors="replace").splitlines())
+             for p in SRC.rglob("*") if p.suffix in (".py", ".c", ".h") and "sources" not in p.parts}
+    assert len(sizes) > 80 and not {f: n for f, n in sizes.items() if n > 600}

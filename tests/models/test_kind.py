@@ -311,3 +311,62 @@ def test_state_outputs_after_advance_do_not_depend_on_the_next_inputs(name):
     after = {s.name: _bits(s.reader()(model)) for s in kind.state_outputs()}
     model.output(h, *_inputs(kind, 7, scale=-5.0))
     assert {s.name: _bits(s.reader()(model)) for s in kind.state_outputs()} == after
+
+
+# --- the registry finds the kinds -------------------------------------------------------------
+GAIN = '''
+from dataclasses import dataclass
+
+from ftmanip.models.kind import Dependency, Kind, inp, out
+from ftmanip.models.parameters import Parameters, param
+
+
+@dataclass(frozen=True)
+class GainParams(Parameters):
+    k: float = param(2.0, unit="1", description="gain")
+
+
+class Gain:
+    def __init__(self, params=None):
+        self.p, self.y = params or GainParams(), [0.0] * 3
+
+    def output(self, t, u):
+        self.y = [self.p.k * x for x in u]
+
+    def advance(self, h, t=None):
+        pass
+
+    def get_state(self):
+        return {}
+
+    def set_state(self, state):
+        pass
+
+
+GAIN = Kind("Gain", "a gain", GainParams, Gain, (inp("u", "force"), out("y", "force")),
+            (Dependency("y", ("u",), elementwise=True),))
+'''
+
+
+def test_a_new_component_module_is_registered_by_being_there(tmp_path):
+    """Adding a component is its module: the registry of a package copy with one more module
+    holds its kind, and a kind declared twice is refused by name."""
+    import shutil
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    import ftmanip
+
+    pkg = tmp_path / "ftmanip"
+    shutil.copytree(Path(ftmanip.__file__).parent, pkg, ignore=shutil.ignore_patterns("__pycache__", "sources"))
+    (pkg / "models" / "gain.py").write_text(GAIN)
+    code = "from ftmanip.models.registry import KINDS; print(sorted(KINDS))"
+    run = lambda: subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True,  # noqa: E731
+                                 env={"PYTHONPATH": str(tmp_path), "PATH": "/usr/bin:/bin"})
+    p = run()
+    assert p.returncode == 0, p.stderr
+    assert eval(p.stdout) == sorted([*KINDS, "Gain"])
+    (pkg / "models" / "gain2.py").write_text(GAIN)
+    p = run()
+    assert p.returncode != 0 and "kind Gain is declared twice: ftmanip.models.gain and ftmanip.models.gain2" in p.stderr

@@ -53,10 +53,20 @@ MAX_FMU_BYTES = 10_000_000
 BAND_POINTS = 1000                # fmpy.cross_check.validate_result resamples the reference on these
 
 def _experiments() -> dict:
-    """{FMU: its cross-check experiment (ftmanip.build.crosscheck_experiments)}, in build order."""
-    from ftmanip.systems.catalogue import FMU_NAMES
+    """{FMU: its cross-check experiment}, in build order: the one ftmanip.build.crosscheck_experiments
+    declares, else the one it derives from the first system that uses the FMU."""
+    from ftmanip.models.registry import KINDS
+    from ftmanip.systems.catalogue import FMU_NAMES, SYSTEMS
 
-    return {n: crosscheck_experiments.EXPERIMENTS[n] for n in (*FMU_NAMES, "ClosedLoop")}
+    declared = crosscheck_experiments.EXPERIMENTS
+
+    def experiment(name):
+        if name in declared:
+            return declared[name]
+        system = next(s for s in SYSTEMS.values() if any(c.fmu == name for c in s.components))
+        return crosscheck_experiments.derived(KINDS[name], system)
+
+    return {n: experiment(n) for n in (*FMU_NAMES, "ClosedLoop")}
 
 
 EXPERIMENTS = _experiments()

@@ -125,3 +125,22 @@ EXPERIMENTS = {
         "samples fell outside the band of fmpy.util.validate_result (the older check FMPy's cross-check "
         "runner uses) during the observers' start-up.", ref_rows=1001),
 }
+
+
+def derived(kind, system) -> CrossCheck:
+    """The experiment of a component that declares none in :data:`EXPERIMENTS`: 1 s at 1 ms, its
+    inputs recorded every 1 ms from ``system`` (a system that uses it), the outputs that
+    ``system`` connects (else every output that is not lazy) as the reference."""
+    comp = next(c for c in system.components if c.kind.name == kind.name)
+    sources = {(b, bv): f"{a}.{av}" for a, av, b, bv in system.connections}
+    inputs = {e: sources.get((comp.name, e)) for s in kind.inputs for e in names.elements(s.name, s.size)}
+    read = {av for a, av, _, _ in system.connections if a == comp.name}
+    outputs = [e for s in kind.outputs for e in names.elements(s.name, s.size)]
+    columns = [e for e in outputs if e in read] or [e for s in kind.outputs if not s.lazy
+                                                   for e in names.elements(s.name, s.size)]
+    short = system.name.removeprefix("Manipulator_")
+    why = (f"Derived from {system.name}: its recorded inputs every 1 ms, stepped at 1 ms, with the "
+           "default parameters; reference: the outputs the system connects.")
+    if not inputs:
+        return CrossCheck(1.0, 1e-3, tuple(columns[:10]), why=why)
+    return CrossCheck(1.0, 1e-3, tuple(columns[:10]), short, inputs, 1e-3, why)

@@ -1,29 +1,34 @@
-"""Every component kind, one line each: the registry the tooling reads (the README's table of the
-FMUs, the cross-check experiments, the checks of the systems)."""
+"""Every component kind: the :class:`~ftmanip.models.kind.Kind` each module of ftmanip.models
+declares beside its parameters and its model, found by reading the package (a new component
+module is registered by being there)."""
 
 from __future__ import annotations
 
-from ftmanip.models.actuator import ACTUATOR
-from ftmanip.models.adrc import ADRC_CONTROLLER
-from ftmanip.models.computed_torque import COMPUTED_TORQUE_CONTROLLER
-from ftmanip.models.computed_torque_pid import COMPUTED_TORQUE_PID_CONTROLLER
-from ftmanip.models.encoder import ENCODER
-from ftmanip.models.finite_time import FINITE_TIME_CONTROLLER
+import importlib
+import pkgutil
+
 from ftmanip.models.kind import Kind
-from ftmanip.models.plant import PLANT
-from ftmanip.models.trajectory import REFERENCE_TRAJECTORY
+
+
+def _discover() -> dict:
+    """{FMU name: kind} of the kinds declared in the modules of ftmanip.models (a kind belongs to
+    the module of its model class), in module order."""
+    import ftmanip.models as package
+
+    found = {}
+    for info in sorted(pkgutil.iter_modules(package.__path__), key=lambda m: m.name):
+        module = importlib.import_module(f"{package.__name__}.{info.name}")
+        for value in vars(module).values():
+            if isinstance(value, Kind) and value.model.__module__ == module.__name__:
+                if value.name in found:
+                    raise ValueError(f"kind {value.name} is declared twice: {found[value.name].model.__module__} "
+                                     f"and {module.__name__}")
+                found[value.name] = value
+    return found
+
 
 # every kind, by FMU name
-KINDS: dict[str, Kind] = {k.name: k for k in (
-    PLANT,
-    FINITE_TIME_CONTROLLER,
-    REFERENCE_TRAJECTORY,
-    COMPUTED_TORQUE_CONTROLLER,
-    ENCODER,
-    COMPUTED_TORQUE_PID_CONTROLLER,
-    ADRC_CONTROLLER,
-    ACTUATOR,
-)}
+KINDS: dict = _discover()
 
 
 def get(name: str) -> Kind:
