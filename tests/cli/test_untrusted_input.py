@@ -387,10 +387,15 @@ def test_signal_within_a_one_chunk_run(work, sig, code, kernel):
 @pytest.mark.parametrize("sig, code", STOPS)
 def test_signal_during_the_imports(work, sig, code, after):
     """During the imports (numpy: the parser's; fmpy: the run's), before anything is loaded: one
-    line, no traceback.  ``-X importtime`` tells when a module is imported (on stderr)."""
+    line, no traceback.  ``-X importtime`` tells when a module is imported (on stderr).  The child
+    starts with SIGINT's default disposition, as from a terminal, also when pytest runs as a
+    background job (which starts with SIGINT ignored, and its children inherit that)."""
+    import signal
+
     p = subprocess.Popen([sys.executable, "-X", "importtime", "-m", "ftmanip.cli", "run", "--output", "out.csv",
                           "--stop-time", "0.05"], cwd=work, env=env_for(work), stdout=subprocess.PIPE,
-                         stderr=subprocess.PIPE, text=True)
+                         stderr=subprocess.PIPE, text=True,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     while (line := p.stderr.readline()).rsplit("|", 1)[-1].strip() != after:
         assert line, "the run ended before the import"
     assert not os.listdir(work / "tmp"), "the run got as far as loading the SSP"
