@@ -4,6 +4,7 @@ choice per joint group, the gains by the spec's own rule, and the shipped gains 
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import pytest
 
@@ -120,3 +121,33 @@ def test_powers_need_one_finite_number_per_variable(tmp_path):
     path.write_text('[[factor]]\nvariables = ["controller.kp[1]", "controller.kd[1]"]\npowers = [2]\ngrid = [10]\n')
     with pytest.raises(ValueError, match="factor 1: powers needs one finite number per variable"):
         sweep.load_spec(path)
+
+
+def test_docs_check_of_a_tuning_block_writes_nothing(pd, tmp_path, monkeypatch):
+    """``ftmanip docs --check`` on a tuning block: the sweep resumes from a copy of the kept table,
+    outside ``results/``, which stays as it was; the text is the one a regeneration gives."""
+    from ftmanip.analysis import sweep as sweep_package
+    from ftmanip.build import project
+    from ftmanip.models.computed_torque import OMEGA_N
+
+    best = {1: OMEGA_N[0], 2: OMEGA_N[1], 3: OMEGA_N[2]}
+    rows = synthetic_rows(pd, lambda w, j: abs(w - best[j]) + 1e-3)
+    seen = []
+
+    def fake_sweep(spec, output, **kw):
+        seen.append((Path(output), Path(output).read_bytes() if Path(output).is_file() else None))
+        return rows
+
+    monkeypatch.setattr(sweep_package, "sweep", fake_sweep)
+    monkeypatch.setattr(project, "build_all", lambda: iter(()))
+    results = tmp_path / "results"
+    results.mkdir()
+    (results / "tuning_pd.parquet").write_bytes(b"the kept table")
+    spec_path = root() / "studies" / "tuning_pd.toml"
+    checked = tuning.markdown(spec_path, results=results, check=True)
+    assert [p.name for p in results.iterdir()] == ["tuning_pd.parquet"]
+    assert (results / "tuning_pd.parquet").read_bytes() == b"the kept table"
+    (where, data), = seen
+    assert results not in where.parents and data == b"the kept table"
+    assert tuning.markdown(spec_path, results=results) == checked
+    assert seen[-1][0] == results / "tuning_pd.parquet"

@@ -204,8 +204,13 @@ def check_shipped(spec, rows: list) -> str:
     return f"{' and '.join(f'`ssp/{n}.ssp`' for n in names)} ship these gains (checked when this block is generated)."
 
 
-def markdown(spec_path, results=None, workers: int = 2) -> str:
-    """Run (or resume) the tuning sweep of ``spec_path`` and return its choice for the docs."""
+def markdown(spec_path, results=None, workers: int = 2, check: bool = False) -> str:
+    """Run (or resume) the tuning sweep of ``spec_path`` and return its choice for the docs;
+    ``check``: write nothing (``ftmanip docs --check``), the sweep resumed from a copy of the
+    table in ``results``."""
+    import shutil
+    import tempfile
+
     from ftmanip.core import layout
     from ftmanip.build.project import build_all
     from ftmanip.analysis.sweep import load_spec, samples, sweep
@@ -214,10 +219,17 @@ def markdown(spec_path, results=None, workers: int = 2) -> str:
     root = layout.root()
     spec = load_spec(spec_path)
     results = Path(results) if results is not None else root / "results"
-    results.mkdir(parents=True, exist_ok=True)
-    output = results / f"{spec_path.stem}.parquet"
+    kept = results / f"{spec_path.stem}.parquet"
     list(build_all())
-    rows = sweep(spec, output, workers=workers, progress=False)
+    with tempfile.TemporaryDirectory(prefix="ftmanip-docs-check-") as scratch:
+        if check:
+            output = Path(scratch) / kept.name
+            if kept.is_file():
+                shutil.copyfile(kept, output)
+        else:
+            results.mkdir(parents=True, exist_ok=True)
+            output = kept
+        rows = sweep(spec, output, workers=workers, progress=False)
     n = len(samples(spec)) * len(spec.systems)
     wall = sum(r.get("wall_s") or 0.0 for r in rows)
     try:
