@@ -29,7 +29,7 @@ def summary(rows: list, tolerance: float) -> str:
     for r in rows:
         if r.get("status") != "ok":
             reasons[r.get("reason", "")] = reasons.get(r.get("reason", ""), 0) + 1
-    for reason, n in sorted(reasons.items(), key=lambda kv: -kv[1]):
+    for reason, n in sorted(reasons.items(), key=lambda kv: (-kv[1], kv[0])):  # most first, then by reason
         lines.append(f"\n{n} failed: {reason}")
     return "\n".join(lines)
 
@@ -159,7 +159,7 @@ def tables(spec, rows: list) -> str:
         if r.get("status") != "ok":
             key = (r.get("system"), r.get("reason", ""))
             reasons[key] = reasons.get(key, 0) + 1
-    for (name, reason), n in sorted(reasons.items(), key=lambda kv: -kv[1]):
+    for (name, reason), n in sorted(reasons.items(), key=lambda kv: (-kv[1], kv[0])):  # not the rows' arrival order
         lines.append(f"\n{name}: {n} failed: {reason}")
     from ftmanip.analysis.comparison import table as comparison_table
 
