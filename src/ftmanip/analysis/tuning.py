@@ -230,15 +230,14 @@ def markdown(spec_path, results=None, workers: int = 2, check: bool = False) -> 
             results.mkdir(parents=True, exist_ok=True)
             output = kept
         rows = sweep(spec, output, workers=workers, progress=False)
-    n = len(samples(spec)) * len(spec.systems)
-    wall = sum(r.get("wall_s") or 0.0 for r in rows)
+    n = len(samples(spec)) * len(spec.systems)  # the runs' cost is machine-dependent: not in the docs
     try:
         rel = spec_path.resolve().relative_to(root).as_posix()
     except ValueError:
         rel = spec_path.name
     bound = ", ".join(f"{b:.0f}" for b in tv_bound())
-    head = (f"`ftmanip sweep {rel} --output results/{spec_path.stem}.parquet --workers 2` ({n} runs, "
-            f"{wall / 60:.1f} min of one core in the runs; constraints: stable with error < {STABLE_ERROR:g}, "
+    head = (f"`ftmanip sweep {rel} --output results/{spec_path.stem}.parquet --workers 2` ({n} runs; "
+            f"constraints: stable with error < {STABLE_ERROR:g}, "
             f"limit active <= {100 * SAT_SHARE:g} % of the window, TV of u per second <= that of a full-range "
             f"{TV_HZ:g} Hz sine = {bound} N/s, N.m/s, N.m/s)")
     return "\n\n".join([head, table(spec, rows), check_shipped(spec, rows)])
