@@ -218,7 +218,7 @@ def report(a: dict, graph: bool = False) -> str:
     out += [f"  - {' <-> '.join(name(p, m) for m in c)}" for c in a["cycles"]]
     out.append(f"cycles (module-level imports only): {len(a['eager_cycles'])}")
     out += [f"  - {' <-> '.join(name(p, m) for m in c)}" for c in a["eager_cycles"]]
-    out.append(f"modules per folder: " + ", ".join(f"{d or '(top)'} {n}" for d, n in a["folders"].items()))
+    out.append("modules per folder: " + ", ".join(f"{d or '(top)'} {n}" for d, n in a["folders"].items()))
     out.append(f"upward imports (against the layering {' < '.join(a['layer'].names)}): {len(a['upward'])}")
     out += [f"  - {name(p, m)} ({a['layer'](m)}) -> {name(p, t)} ({a['layer'](t)}), line {line}{' (lazy)' if lazy else ''}"
             for m, t, line, lazy in a["upward"]]

@@ -4,7 +4,6 @@ host has none, and never a second one into a host that has a Python."""
 
 from __future__ import annotations
 
-import os
 import subprocess
 import sys
 from pathlib import Path
@@ -14,7 +13,7 @@ import pytest
 from fmpy.util import read_csv
 
 from ftmanip.build.project import FMU_NAMES, fmu3_path, fmu_path
-from hosts import CLEAN, HOSTS, host, require  # noqa: F401
+from hosts import CLEAN, host
 
 
 

@@ -12,17 +12,13 @@ plant that differs from its internal model.
 from __future__ import annotations
 
 import math
-import os
 import re
-import subprocess
-import sys
 import zipfile
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from hosts import REFERENCE_FMUS, require, run_cli  # noqa: F401
+from hosts import REFERENCE_FMUS, require, run_cli
 from fmpy import read_model_description
 from fmpy.util import read_csv
 from lxml import etree

@@ -48,8 +48,9 @@ class Slave3(Slave):
         elements = {a.vr: [e.name for e in variables.values() if e.vr == a.vr and (e.index is not None or
                                                                                     not a.is_array)]
                     for a in arrays}
-        ordered = recorded_order(arrays, lambda a: any(n in connected for n in elements[a.vr]))
-        conn = [a for a in ordered if any(n in connected for n in elements[a.vr])]
+        read = {a.vr for a in arrays if any(n in connected for n in elements[a.vr])}
+        ordered = recorded_order(arrays, lambda a: a.vr in read)
+        conn = [a for a in ordered if a.vr in read]
         self.outputs = [n for a in ordered for n in elements[a.vr]]
         self.n_connected = sum(len(elements[a.vr]) for a in conn)
         self.out_vr = (ctypes.c_uint * len(arrays))(*[a.vr for a in ordered])
